@@ -1,0 +1,267 @@
+//! The follower: moving-target tracking, paper eq. (8)-(9) (section 3.1), with the
+//! obstacle avoidance of Fig. 3 (section 3.2) and the mirror-target filter of
+//! section 4.4.
+//!
+//! # Signs
+//! `phi_f` is the bearing of the target (CCW positive). Eq. (8) gives
+//! `omega_fR - omega_fL = -2 omega_f_phi`, a counter-clockwise turn when positive, so
+//! facing a target on the left (`phi_f > 0`) needs `omega_f_phi < 0`: we use
+//! `omega_f_phi = -(k_p_phi phi_f + k_d_phi dphi_f/dt)`. The distance term
+//! `omega_fd = k_p_d (d - D) + k_d_d d(d)/dt` drives forward when too far and
+//! backward when too close.
+//!
+//! # Lost target
+//! When no detection carries the target's id (out of range, blocked, packet loss),
+//! the follower stops advancing and turns on the spot toward the side where it last
+//! saw the target, at [`TrackParams::search_turn_rad_s`]; the mode is
+//! [`Mode::TargetLost`]. Obstacle avoidance keeps priority.
+
+use crate::math::wrap_angle;
+use crate::wall_follow::saturate;
+use crate::{Controller, Decision, IR_COUNT, Mode, Readings, RobotId};
+
+/// Which of the detections carrying the target's id to steer toward.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MirrorFilter {
+    /// No filter: the first such detection the board delivers (its order is arbitrary).
+    None,
+    /// Section 4.4: drop the farther targets, keep the nearest (a mirror's path is longer).
+    Farther,
+}
+
+/// Parameters of the follower. Defaults reproduce the paper's experiment (section 4.3).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackParams {
+    /// Id of the robot to follow.
+    pub target: RobotId,
+    /// `D`: centre-to-centre distance to hold, m (paper: 0.10).
+    pub distance_m: f64,
+    /// Obstacle threshold on raw IR values (paper: 150).
+    pub ir_threshold: u16,
+    /// Mirror-target filter (paper: [`MirrorFilter::Farther`]).
+    pub mirror_filter: MirrorFilter,
+    /// `k_p` of the angle term `omega_f_phi`, wheel rad/s per rad (default 5).
+    pub kp_phi: f64,
+    /// Derivative gain of the angle term, wheel rad/s per rad/s (default 0).
+    pub kd_phi: f64,
+    /// `k_p` of the distance term `omega_fd`, wheel rad/s per m (default 150).
+    pub kp_d: f64,
+    /// Derivative gain of the distance term, wheel rad/s per m/s (default 0).
+    pub kd_d: f64,
+    /// Wheel speed limit, rad/s (6.28 = 1000 steps/s).
+    pub max_wheel_rad_s: f64,
+    /// Forward wheel speed while avoiding, rad/s (default 1.5).
+    pub avoid_forward_rad_s: f64,
+    /// Half the wheel speed difference while avoiding, rad/s (default 3.0).
+    pub avoid_turn_rad_s: f64,
+    /// Half the wheel speed difference while the target is lost, rad/s (default 1.5).
+    pub search_turn_rad_s: f64,
+}
+
+impl Default for TrackParams {
+    fn default() -> Self {
+        TrackParams {
+            target: 0,
+            distance_m: 0.10,
+            ir_threshold: 150,
+            mirror_filter: MirrorFilter::Farther,
+            kp_phi: 5.0,
+            kd_phi: 0.0,
+            kp_d: 150.0,
+            kd_d: 0.0,
+            max_wheel_rad_s: 6.28,
+            avoid_forward_rad_s: 1.5,
+            avoid_turn_rad_s: 3.0,
+            search_turn_rad_s: 1.5,
+        }
+    }
+}
+
+/// Which way Fig. 3 turns for a set of IR readings, if any sensor exceeds the threshold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Avoid {
+    /// Obstacle on the right: turn left.
+    TurnLeft,
+    /// Obstacle on the left: turn right.
+    TurnRight,
+}
+
+/// Fig. 3: the obstacle test. Right-side sensors are ps0-ps2, left-side ps5-ps7; the
+/// rear pair ps3/ps4 does not block forward motion and is not used. When both sides
+/// exceed the threshold, the side with the stronger reading wins.
+pub fn obstacle(ir_raw: &[u16; IR_COUNT], threshold: u16) -> Option<Avoid> {
+    let right = ir_raw[0].max(ir_raw[1]).max(ir_raw[2]);
+    let left = ir_raw[5].max(ir_raw[6]).max(ir_raw[7]);
+    if right > threshold && right >= left {
+        Some(Avoid::TurnLeft)
+    } else if left > threshold {
+        Some(Avoid::TurnRight)
+    } else {
+        None
+    }
+}
+
+/// The follower of eq. (8)-(9) with Fig. 3 avoidance.
+#[derive(Debug, Clone)]
+pub struct Track {
+    params: TrackParams,
+    last: Option<(f64, f64)>,
+    last_bearing: f64,
+}
+
+impl Track {
+    /// A follower with the given parameters.
+    pub fn new(params: TrackParams) -> Self {
+        Track { params, last: None, last_bearing: 0.0 }
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &TrackParams {
+        &self.params
+    }
+
+    /// Index of the target detection to steer toward, per the mirror filter.
+    pub fn select_target(&self, readings: &Readings<'_>) -> Option<usize> {
+        let target = self.params.target;
+        let mut it = readings.rab.iter().enumerate().filter(|(_, d)| d.sender == target);
+        match self.params.mirror_filter {
+            MirrorFilter::None => it.next().map(|(i, _)| i),
+            MirrorFilter::Farther => it
+                .fold(None::<(usize, f64)>, |best, (i, d)| match best {
+                    Some((_, r)) if r <= d.range_m => best,
+                    _ => Some((i, d.range_m)),
+                })
+                .map(|(i, _)| i),
+        }
+    }
+
+    /// Eq. (8)-(9) for a target at bearing `phi_f` (rad) and range `d` (m).
+    fn track(&mut self, phi_f: f64, d: f64, dt_s: f64) -> (f64, f64) {
+        let p = &self.params;
+        let e_d = d - p.distance_m;
+        let (dphi, dd) = match self.last {
+            Some((lp, ld)) if dt_s > 0.0 => (wrap_angle(phi_f - lp) / dt_s, (e_d - ld) / dt_s),
+            _ => (0.0, 0.0),
+        };
+        self.last = Some((phi_f, e_d));
+        let omega_f_phi = -(p.kp_phi * phi_f + p.kd_phi * dphi);
+        let omega_fd = p.kp_d * e_d + p.kd_d * dd;
+        // eq. (8) with eq. (9): omega'_f_phi = -omega_f_phi
+        (omega_f_phi + omega_fd, -omega_f_phi + omega_fd)
+    }
+}
+
+impl Controller for Track {
+    fn step(&mut self, readings: &Readings<'_>) -> Decision {
+        let p = self.params;
+        let chosen = self.select_target(readings);
+        if let Some(i) = chosen {
+            self.last_bearing = readings.rab[i].bearing_rad;
+        }
+        if let Some(a) = obstacle(&readings.ir_raw, p.ir_threshold) {
+            self.last = None;
+            let t = match a {
+                Avoid::TurnLeft => p.avoid_turn_rad_s,
+                Avoid::TurnRight => -p.avoid_turn_rad_s,
+            };
+            return Decision {
+                wheels: saturate(p.avoid_forward_rad_s - t, p.avoid_forward_rad_s + t, p.max_wheel_rad_s),
+                mode: Mode::Avoiding,
+                steered_to: None,
+            };
+        }
+        match chosen {
+            Some(i) => {
+                let d = readings.rab[i];
+                let (l, r) = self.track(d.bearing_rad, d.range_m, readings.dt_s);
+                Decision {
+                    wheels: saturate(l, r, p.max_wheel_rad_s),
+                    mode: Mode::Tracking,
+                    steered_to: Some(i),
+                }
+            }
+            None => {
+                self.last = None;
+                let t = if self.last_bearing >= 0.0 { p.search_turn_rad_s } else { -p.search_turn_rad_s };
+                Decision {
+                    wheels: saturate(-t, t, p.max_wheel_rad_s),
+                    mode: Mode::TargetLost,
+                    steered_to: None,
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::RabReading;
+
+    fn readings<'a>(rab: &'a [RabReading], ir: [u16; 8]) -> Readings<'a> {
+        Readings { dt_s: 0.032, ir_raw: ir, rab, self_id: 1 }
+    }
+
+    fn det(b: f64, r: f64, s: RobotId) -> RabReading {
+        RabReading { bearing_rad: b, range_m: r, sender: s }
+    }
+
+    #[test]
+    fn faces_target_on_the_left() {
+        let mut t = Track::new(TrackParams { target: 0, ..Default::default() });
+        let rab = [det(0.5, 0.10, 0)];
+        let d = t.step(&readings(&rab, [0; 8]));
+        assert_eq!(d.mode, Mode::Tracking);
+        assert!(d.wheels.right_rad_s > d.wheels.left_rad_s);
+    }
+
+    #[test]
+    fn holds_distance() {
+        let mut t = Track::new(TrackParams::default());
+        let far = [det(0.0, 0.15, 0)];
+        let w = t.step(&readings(&far, [0; 8])).wheels;
+        assert!(w.left_rad_s > 0.0 && (w.left_rad_s - w.right_rad_s).abs() < 1e-12);
+        let mut t = Track::new(TrackParams::default());
+        let near = [det(0.0, 0.05, 0)];
+        assert!(t.step(&readings(&near, [0; 8])).wheels.left_rad_s < 0.0);
+    }
+
+    #[test]
+    fn fig3_avoidance_turns_away() {
+        let mut t = Track::new(TrackParams::default());
+        let rab = [det(0.0, 0.15, 0)];
+        let mut ir = [50; 8];
+        ir[1] = 400; // obstacle front-right
+        let d = t.step(&readings(&rab, ir));
+        assert_eq!(d.mode, Mode::Avoiding);
+        assert!(d.wheels.right_rad_s > d.wheels.left_rad_s, "turns left");
+        let mut ir = [50; 8];
+        ir[6] = 400;
+        let d = t.step(&readings(&rab, ir));
+        assert!(d.wheels.right_rad_s < d.wheels.left_rad_s, "turns right");
+        // exactly at the threshold is not an obstacle
+        let d = t.step(&readings(&rab, [150; 8]));
+        assert_eq!(d.mode, Mode::Tracking);
+    }
+
+    #[test]
+    fn farther_filter_keeps_nearest_copy_of_target() {
+        let rab = [det(0.8, 0.14, 0), det(0.0, 0.5, 7), det(0.0, 0.10, 0)];
+        let r = readings(&rab, [0; 8]);
+        let f = Track::new(TrackParams { mirror_filter: MirrorFilter::Farther, ..Default::default() });
+        assert_eq!(f.select_target(&r), Some(2));
+        let n = Track::new(TrackParams { mirror_filter: MirrorFilter::None, ..Default::default() });
+        assert_eq!(n.select_target(&r), Some(0));
+    }
+
+    #[test]
+    fn lost_target_turns_toward_last_bearing() {
+        let mut t = Track::new(TrackParams::default());
+        let rab = [det(-0.4, 0.12, 0)];
+        t.step(&readings(&rab, [0; 8]));
+        let d = t.step(&readings(&[], [0; 8]));
+        assert_eq!(d.mode, Mode::TargetLost);
+        assert!(d.wheels.left_rad_s > d.wheels.right_rad_s, "turns right, where it was");
+        assert_eq!(d.wheels.left_rad_s + d.wheels.right_rad_s, 0.0);
+    }
+}

@@ -1,0 +1,187 @@
+//! What a world is made of: the plain-data description a [`crate::Simulation`] is
+//! built from. The experiment layer fills it from scenario files; the simulator
+//! knows nothing of files.
+
+use crate::geometry::{Pose, Vec2};
+
+/// A wall: a polyline, closed (rooms, pillars) or open (thin free-standing walls).
+#[derive(Debug, Clone, PartialEq)]
+pub struct WallSpec {
+    /// Vertices, m, world frame. At least two.
+    pub points: Vec<Vec2>,
+    /// Whether the last vertex joins the first.
+    pub closed: bool,
+}
+
+/// The e-puck's body and drive (paper eq. (1)-(3)). Sources in `../shared/guide/epuck.md`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyParams {
+    /// Body radius, m (ARGoS: 0.035; Enki: 0.037).
+    pub radius_m: f64,
+    /// Wheel radius `R_w` of eq. (3), m (0.0205: 41 mm wheels).
+    pub wheel_radius_m: f64,
+    /// Axle length `l` of eq. (2), m (ARGoS, GCtronic: 0.053).
+    pub axle_m: f64,
+    /// Wheel speed limit, rad/s (e-puck1: 1000 steps/s at 1000 steps/rev = 6.283 rad/s).
+    pub max_wheel_rad_s: f64,
+}
+
+impl Default for BodyParams {
+    fn default() -> Self {
+        BodyParams {
+            radius_m: 0.035,
+            wheel_radius_m: 0.0205,
+            axle_m: 0.053,
+            max_wheel_rad_s: 2.0 * core::f64::consts::PI,
+        }
+    }
+}
+
+/// One robot of the world.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotSpec {
+    /// Unique name (used in logs and errors).
+    pub name: String,
+    /// Initial pose.
+    pub pose: Pose,
+    /// Body and drive.
+    pub body: BodyParams,
+    /// Motor efficiency (left, right): the wheel turns at `gain * command` after the
+    /// speed limit, so two robots given the same command drift apart (paper section 3).
+    pub motor_gain: [f64; 2],
+}
+
+/// The 8 IR proximity sensors (one model for all robots).
+#[derive(Debug, Clone, PartialEq)]
+pub struct IrParams {
+    /// Sensor positions in the robot frame, m (Webots e-puck, epuck.md).
+    pub positions: [Vec2; 8],
+    /// Sensor directions in the robot frame, rad CCW from forward (Webots, epuck.md).
+    pub angles_rad: [f64; 8],
+    /// Response table: (distance from the sensor m, raw value, noise sigma as a
+    /// fraction of the value), increasing distances; linear interpolation, clamped at
+    /// both ends (Webots `E-puckDistanceSensor.proto`, epuck.md).
+    pub table: Vec<(f64, f64, f64)>,
+    /// Multiplier of the table's noise (0 = noiseless, 1 = the table's).
+    pub noise_scale: f64,
+}
+
+impl Default for IrParams {
+    fn default() -> Self {
+        let deg = |d: f64| d.to_radians();
+        IrParams {
+            // Webots positions, epuck.md
+            positions: [
+                Vec2::new(0.030, -0.010),
+                Vec2::new(0.022, -0.025),
+                Vec2::new(0.0, -0.031),
+                Vec2::new(-0.030, -0.015),
+                Vec2::new(-0.030, 0.015),
+                Vec2::new(0.0, 0.031),
+                Vec2::new(0.022, 0.025),
+                Vec2::new(0.030, 0.010),
+            ],
+            // Webots mounting angles, epuck.md
+            angles_rad: [
+                deg(-17.2),
+                deg(-45.9),
+                deg(-90.0),
+                deg(-151.5),
+                deg(151.2),
+                deg(90.0),
+                deg(45.8),
+                deg(17.1),
+            ],
+            // Webots E-puckDistanceSensor lookup table, epuck.md
+            table: vec![
+                (0.0, 4095.0, 0.002),
+                (0.005, 2133.33, 0.003),
+                (0.01, 1465.73, 0.007),
+                (0.015, 601.46, 0.0406),
+                (0.02, 383.84, 0.01472),
+                (0.03, 234.93, 0.0241),
+                (0.04, 158.03, 0.0287),
+                (0.05, 120.0, 0.04225),
+                (0.06, 104.09, 0.03065),
+                (0.07, 67.19, 0.04897),
+            ],
+            noise_scale: 1.0,
+        }
+    }
+}
+
+/// How the range is estimated from received intensity.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RangeNoise {
+    /// The paper's law, intensity proportional to 1 / distance (section 4.2), with a
+    /// multiplicative lognormal error of `sigma` (log units).
+    Inverse {
+        /// Standard deviation of `ln(range_est / range_true)`.
+        sigma: f64,
+    },
+    /// ARGoS's measured e-puck model: received power lognormal with the (mu, sigma)
+    /// measured on real boards at 0-80 cm, converted back with
+    /// `range_cm = exp(9.06422 - 0.00565075 * power)` (epuck.md). Heavy-tailed.
+    Measured,
+}
+
+/// The range & bearing medium (e-RandB board; epuck.md, modeling.md).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RabParams {
+    /// Whether robots emit and receive at all.
+    pub enabled: bool,
+    /// Whether first-order reflections (off walls and bodies) reach receivers.
+    pub reflections: bool,
+    /// Maximum path length a message travels, m (ARGoS: 0.8).
+    pub range_m: f64,
+    /// Fraction of intensity a wall reflects (0-1).
+    pub wall_reflectivity: f64,
+    /// Fraction of intensity a robot body reflects (0-1), before the convex-mirror spreading.
+    pub body_reflectivity: f64,
+    /// Bearing noise, standard deviation, rad (a few degrees, epuck.md).
+    pub bearing_noise_rad: f64,
+    /// Range-from-intensity model for messages from other robots.
+    pub range_noise: RangeNoise,
+    /// Standard deviation of `ln(range_est / range_true)` for a robot's own returns
+    /// (wall sensing; strong signals at short range).
+    pub own_range_sigma: f64,
+    /// Probability that a message (direct or reflected copy) is lost.
+    pub loss_probability: f64,
+    /// Most messages delivered per receiver per control period; the rest are dropped
+    /// at random (0 = no cap; the real board delivers about 5, epuck.md).
+    pub max_messages: usize,
+}
+
+impl Default for RabParams {
+    fn default() -> Self {
+        RabParams {
+            enabled: true,
+            reflections: true,
+            range_m: 0.8,
+            wall_reflectivity: 0.7,
+            body_reflectivity: 0.7,
+            bearing_noise_rad: 2.0f64.to_radians(),
+            range_noise: RangeNoise::Inverse { sigma: 0.1 },
+            own_range_sigma: 0.03,
+            loss_probability: 0.0,
+            max_messages: 0,
+        }
+    }
+}
+
+/// A whole world: arena, robots, sensors, media, time step and seed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorldSpec {
+    /// Walls.
+    pub walls: Vec<WallSpec>,
+    /// Robots, in a fixed order (their index is their R&B id).
+    pub robots: Vec<RobotSpec>,
+    /// Control period and integration step, s (Webots' e-puck default: 0.032).
+    pub dt_s: f64,
+    /// Master seed; each noise source draws from its own stream derived from it.
+    pub seed: u64,
+    /// IR proximity sensors.
+    pub ir: IrParams,
+    /// Range & bearing medium.
+    pub rab: RabParams,
+}
