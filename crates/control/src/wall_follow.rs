@@ -25,7 +25,7 @@
 //! `r -> R + body_radius`. docs/model.md gives the reasons (IR threshold 150 and the
 //! follower sharing the leader's path).
 
-use crate::math::{clamp_abs, wrap_angle};
+use crate::math::wrap_angle;
 use crate::{Controller, Decision, Mode, Readings, WheelCommand};
 use core::f64::consts::FRAC_PI_2;
 
@@ -206,11 +206,7 @@ impl Controller for WallFollow {
                 let o = p.forward_rad_s + 0.5 * p.search_turn_rad_s;
                 let inner = p.forward_rad_s - 0.5 * p.search_turn_rad_s;
                 let (l, r) = outer_inner_to_left_right(phi_t, o, inner);
-                Decision {
-                    wheels: saturate(l, r, p.max_wheel_rad_s),
-                    mode: Mode::WallLost,
-                    steered_to: None,
-                }
+                Decision { wheels: saturate(l, r, p.max_wheel_rad_s), mode: Mode::WallLost, steered_to: None }
             }
         }
     }

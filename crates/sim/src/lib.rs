@@ -1,10 +1,24 @@
-//! The world of wallfollow: walls, e-puck bodies, exact kinematics, contacts, and
-//! sensor models (IR proximity, range & bearing with reflections).
+//! The world of wallfollow: walls, e-puck bodies, exact kinematics (paper eq. (1)-(3)),
+//! contacts, and sensor models (IR proximity, range & bearing with reflections).
+//!
+//! It knows nothing of files or plots: a [`WorldSpec`] and one controller per robot
+//! go in, [`Simulation::step`] advances the world, and the ground truth (poses,
+//! decisions, detections with provenance, contacts) can be read after every step.
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod bodies;
 pub mod geometry;
+pub mod grid;
+pub mod ir;
+pub mod kinematics;
+pub mod rab;
+pub mod simulation;
 pub mod spec;
+pub mod walls;
 
 pub use geometry::{Pose, Segment, Vec2};
+pub use rab::{Detection, Provenance};
+pub use simulation::{BoxedController, Contact, RobotState, SimError, Simulation};
 pub use spec::{BodyParams, IrParams, RabParams, RangeNoise, RobotSpec, WallSpec, WorldSpec};
+pub use walls::{SegmentId, Walls};

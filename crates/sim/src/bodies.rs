@@ -1,0 +1,141 @@
+//! The robots' bodies as discs, indexed by a grid rebuilt every step.
+
+use crate::geometry::{Vec2, ray_circle};
+use crate::grid::{Grid, GridShape};
+
+/// Cell side of the body grid, m: about the IR reach from a robot's centre plus a body.
+const BODY_CELL_M: f64 = 0.15;
+
+/// Robot discs at the start of a step, with a spatial index.
+#[derive(Debug, Clone)]
+pub struct Bodies {
+    pos: Vec<Vec2>,
+    radius: Vec<f64>,
+    max_radius: f64,
+    grid: Grid,
+}
+
+impl Bodies {
+    /// An empty set.
+    pub fn new() -> Self {
+        Bodies {
+            pos: Vec::new(),
+            radius: Vec::new(),
+            max_radius: 0.0,
+            grid: Grid::new(GridShape::covering(Vec2::default(), Vec2::default(), BODY_CELL_M, 1)),
+        }
+    }
+
+    /// Re-indexes the discs (centres m, radii m). Reuses buffers; the grid is
+    /// reshaped only when the robots' bounding box outgrows it.
+    pub fn rebuild(&mut self, centres: impl Iterator<Item = Vec2>, radii: &[f64]) {
+        self.pos.clear();
+        self.pos.extend(centres);
+        self.radius.clear();
+        self.radius.extend_from_slice(radii);
+        self.max_radius = radii.iter().fold(0.0, |a: f64, &b| a.max(b));
+        let (mut lo, mut hi) =
+            (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(-f64::INFINITY, -f64::INFINITY));
+        for p in &self.pos {
+            lo = Vec2::new(lo.x.min(p.x), lo.y.min(p.y));
+            hi = Vec2::new(hi.x.max(p.x), hi.y.max(p.y));
+        }
+        if self.pos.is_empty() {
+            lo = Vec2::default();
+            hi = Vec2::default();
+        }
+        let s = *self.grid.shape();
+        let fits = lo.x >= s.origin.x
+            && lo.y >= s.origin.y
+            && hi.x <= s.origin.x + s.cell_m * s.nx as f64
+            && hi.y <= s.origin.y + s.cell_m * s.ny as f64;
+        if !fits {
+            let m = Vec2::new(1.0, 1.0);
+            let shape = GridShape::covering(lo - m, hi + m, BODY_CELL_M, 4 * self.pos.len().max(64));
+            self.grid = Grid::new(shape);
+        }
+        let r = self.max_radius;
+        let rr = Vec2::new(r, r);
+        self.grid.rebuild(self.pos.iter().map(|&p| (p - rr, p + rr)));
+    }
+
+    /// Number of bodies.
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    /// Centre of body `i`, m.
+    #[inline]
+    pub fn centre(&self, i: usize) -> Vec2 {
+        self.pos[i]
+    }
+
+    /// Radius of body `i`, m.
+    #[inline]
+    pub fn radius(&self, i: usize) -> f64 {
+        self.radius[i]
+    }
+
+    /// Largest radius, m.
+    pub fn max_radius(&self) -> f64 {
+        self.max_radius
+    }
+
+    /// Calls `f(i)` for each body whose box overlaps `[lo, hi]`.
+    #[inline]
+    pub fn near(&self, lo: Vec2, hi: Vec2, f: impl FnMut(u32)) {
+        self.grid.query(lo, hi, f);
+    }
+
+    /// Nearest body hit by the ray `o + s dir` (|dir| = 1), `s <= max_s`, skipping `skip`.
+    pub fn ray_cast(&self, o: Vec2, dir: Vec2, max_s: f64, skip: usize) -> Option<(f64, usize)> {
+        let end = o + dir * max_s;
+        let lo = Vec2::new(o.x.min(end.x), o.y.min(end.y));
+        let hi = Vec2::new(o.x.max(end.x), o.y.max(end.y));
+        let mut best: Option<(f64, usize)> = None;
+        self.grid.query(lo, hi, |j| {
+            let j = j as usize;
+            if j != skip
+                && let Some(s) = ray_circle(o, dir, self.pos[j], self.radius[j], max_s)
+                && best.is_none_or(|(b, _)| s < b)
+            {
+                best = Some((s, j));
+            }
+        });
+        best
+    }
+
+    /// Whether a body other than those in `skip` cuts the segment `p -> q`.
+    pub fn blocks(&self, p: Vec2, q: Vec2, skip: [usize; 3]) -> bool {
+        let r = Vec2::new(self.max_radius, self.max_radius);
+        let lo = Vec2::new(p.x.min(q.x), p.y.min(q.y)) - r;
+        let hi = Vec2::new(p.x.max(q.x), p.y.max(q.y)) + r;
+        let d = q - p;
+        let l2 = d.norm2();
+        let mut hit = false;
+        self.grid.query(lo, hi, |j| {
+            let j = j as usize;
+            if hit || skip.contains(&j) {
+                return;
+            }
+            let c = self.pos[j];
+            let t = if l2 > 0.0 { ((c - p).dot(d) / l2).clamp(0.0, 1.0) } else { 0.0 };
+            let rad = self.radius[j];
+            if (p + d * t - c).norm2() < rad * rad {
+                hit = true;
+            }
+        });
+        hit
+    }
+}
+
+impl Default for Bodies {
+    fn default() -> Self {
+        Self::new()
+    }
+}

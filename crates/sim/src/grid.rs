@@ -1,0 +1,211 @@
+//! A uniform grid over the plane, stored compactly (cell offsets + item list), used
+//! to index wall segments once and robots every step, so that every query touches
+//! only the few items near it and the cost per robot-step does not grow with the
+//! number of robots.
+
+use crate::geometry::Vec2;
+
+/// A rectangle of grid cells, inclusive.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CellRange {
+    /// First column.
+    pub x0: u32,
+    /// First row.
+    pub y0: u32,
+    /// Last column.
+    pub x1: u32,
+    /// Last row.
+    pub y1: u32,
+}
+
+/// The geometry of a grid: origin, cell size and dimensions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GridShape {
+    /// Lower-left corner, m.
+    pub origin: Vec2,
+    /// Cell side, m.
+    pub cell_m: f64,
+    /// Columns.
+    pub nx: u32,
+    /// Rows.
+    pub ny: u32,
+}
+
+impl GridShape {
+    /// A grid of cells of side `cell_m` covering the box `[lo, hi]`. The number of
+    /// cells is capped (the cell grows) so that huge sparse boxes stay small.
+    pub fn covering(lo: Vec2, hi: Vec2, cell_m: f64, max_cells: usize) -> Self {
+        let w = (hi.x - lo.x).max(0.0);
+        let h = (hi.y - lo.y).max(0.0);
+        let mut cell = cell_m.max(1e-6);
+        loop {
+            let nx = (w / cell).floor() as u64 + 1;
+            let ny = (h / cell).floor() as u64 + 1;
+            if (nx * ny) as usize <= max_cells.max(1) {
+                return GridShape { origin: lo, cell_m: cell, nx: nx as u32, ny: ny as u32 };
+            }
+            cell *= 1.5;
+        }
+    }
+
+    /// Number of cells.
+    pub fn len(&self) -> usize {
+        self.nx as usize * self.ny as usize
+    }
+
+    /// Whether the grid has no cells (never: a grid has at least one).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    #[inline]
+    fn col(&self, x: f64) -> u32 {
+        let c = ((x - self.origin.x) / self.cell_m).floor();
+        if c <= 0.0 { 0 } else { (c as u32).min(self.nx - 1) }
+    }
+
+    #[inline]
+    fn row(&self, y: f64) -> u32 {
+        let c = ((y - self.origin.y) / self.cell_m).floor();
+        if c <= 0.0 { 0 } else { (c as u32).min(self.ny - 1) }
+    }
+
+    /// The cell holding `p` (points outside are clamped to the border cells).
+    #[inline]
+    pub fn cell_of(&self, p: Vec2) -> u32 {
+        self.row(p.y) * self.nx + self.col(p.x)
+    }
+
+    /// The cells overlapping the box `[lo, hi]` (clamped to the grid).
+    #[inline]
+    pub fn range(&self, lo: Vec2, hi: Vec2) -> CellRange {
+        CellRange { x0: self.col(lo.x), y0: self.row(lo.y), x1: self.col(hi.x), y1: self.row(hi.y) }
+    }
+}
+
+/// Items (by index) bucketed by the cells their boxes overlap. An item is listed in
+/// every cell it overlaps; [`Grid::query`] reports each item once.
+#[derive(Debug, Clone)]
+pub struct Grid {
+    shape: GridShape,
+    starts: Vec<u32>,
+    items: Vec<u32>,
+    /// Each item's cell range, for de-duplication.
+    ranges: Vec<CellRange>,
+    counts: Vec<u32>,
+}
+
+impl Grid {
+    /// An empty grid of the given shape.
+    pub fn new(shape: GridShape) -> Self {
+        Grid {
+            shape,
+            starts: vec![0; shape.len() + 1],
+            items: Vec::new(),
+            ranges: Vec::new(),
+            counts: vec![0; shape.len()],
+        }
+    }
+
+    /// The grid's shape.
+    pub fn shape(&self) -> &GridShape {
+        &self.shape
+    }
+
+    /// Replaces the contents with items given by their boxes `(lo, hi)`, in index
+    /// order. Reuses the grid's buffers: no allocation once they are large enough.
+    pub fn rebuild(&mut self, boxes: impl Iterator<Item = (Vec2, Vec2)> + Clone) {
+        let shape = self.shape;
+        self.ranges.clear();
+        self.counts.iter_mut().for_each(|c| *c = 0);
+        for (lo, hi) in boxes {
+            let r = shape.range(lo, hi);
+            for y in r.y0..=r.y1 {
+                for x in r.x0..=r.x1 {
+                    self.counts[(y * shape.nx + x) as usize] += 1;
+                }
+            }
+            self.ranges.push(r);
+        }
+        let mut acc = 0u32;
+        for (i, c) in self.counts.iter().enumerate() {
+            self.starts[i] = acc;
+            acc += c;
+        }
+        self.starts[shape.len()] = acc;
+        self.items.resize(acc as usize, 0);
+        // fill, reusing counts as cursors
+        for (i, c) in self.counts.iter_mut().enumerate() {
+            *c = self.starts[i];
+        }
+        for (idx, r) in self.ranges.iter().enumerate() {
+            for y in r.y0..=r.y1 {
+                for x in r.x0..=r.x1 {
+                    let cell = (y * shape.nx + x) as usize;
+                    self.items[self.counts[cell] as usize] = idx as u32;
+                    self.counts[cell] += 1;
+                }
+            }
+        }
+    }
+
+    /// Calls `f` once for every item whose cells overlap the box `[lo, hi]`, in a
+    /// deterministic order.
+    #[inline]
+    pub fn query(&self, lo: Vec2, hi: Vec2, mut f: impl FnMut(u32)) {
+        let q = self.shape.range(lo, hi);
+        let nx = self.shape.nx;
+        for y in q.y0..=q.y1 {
+            let row = y * nx;
+            for x in q.x0..=q.x1 {
+                let cell = (row + x) as usize;
+                let (s, e) = (self.starts[cell] as usize, self.starts[cell + 1] as usize);
+                for &it in &self.items[s..e] {
+                    let r = self.ranges[it as usize];
+                    // report an item only in the first query cell it overlaps
+                    if x == r.x0.max(q.x0) && y == r.y0.max(q.y0) {
+                        f(it);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Number of items.
+    pub fn len(&self) -> usize {
+        self.ranges.len()
+    }
+
+    /// Whether the grid holds no items.
+    pub fn is_empty(&self) -> bool {
+        self.ranges.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn query_reports_each_overlapping_item_once(
+            boxes in prop::collection::vec((0.0..10.0f64, 0.0..10.0f64, 0.0..3.0f64, 0.0..3.0f64), 1..40),
+            q in (0.0..10.0f64, 0.0..10.0f64, 0.0..4.0f64, 0.0..4.0f64),
+        ) {
+            let shape = GridShape::covering(Vec2::new(0.0, 0.0), Vec2::new(13.0, 13.0), 0.7, 10_000);
+            let mut g = Grid::new(shape);
+            let bx: Vec<(Vec2, Vec2)> = boxes.iter()
+                .map(|&(x, y, w, h)| (Vec2::new(x, y), Vec2::new(x + w, y + h))).collect();
+            g.rebuild(bx.iter().copied());
+            let (lo, hi) = (Vec2::new(q.0, q.1), Vec2::new(q.0 + q.2, q.1 + q.3));
+            let mut seen = vec![0; bx.len()];
+            g.query(lo, hi, |i| seen[i as usize] += 1);
+            for (i, (a, b)) in bx.iter().enumerate() {
+                let overlaps = a.x <= hi.x && b.x >= lo.x && a.y <= hi.y && b.y >= lo.y;
+                prop_assert!(seen[i] <= 1);
+                if overlaps { prop_assert_eq!(seen[i], 1); }
+            }
+        }
+    }
+}

@@ -1,0 +1,131 @@
+//! The e-puck's 8 IR proximity sensors (ps0 front-right ... ps7 front-left).
+//!
+//! Each sensor is a ray from its mounting point along its mounting direction
+//! (Webots positions and angles, epuck.md). The distance to the first wall or other
+//! robot along it maps to a raw value through the measured response table (Webots
+//! `E-puckDistanceSensor.proto` lookup table: linear interpolation, clamped beyond
+//! its ends), with Gaussian noise of sigma = table fraction x value. Raw values are
+//! rounded and clamped to 0..=4095 as the robot reports them.
+
+use crate::bodies::Bodies;
+use crate::geometry::{Pose, Vec2};
+use crate::spec::IrParams;
+use crate::walls::Walls;
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+/// The IR sensor model.
+#[derive(Debug, Clone)]
+pub struct IrModel {
+    params: IrParams,
+    max_range_m: f64,
+    dirs: [Vec2; 8],
+}
+
+impl IrModel {
+    /// A model from its parameters (the table must be non-empty, distances increasing).
+    pub fn new(params: IrParams) -> Self {
+        let max_range_m = params.table.last().map_or(0.0, |t| t.0);
+        let dirs = params.angles_rad.map(Vec2::from_angle);
+        IrModel { params, max_range_m, dirs }
+    }
+
+    /// Farthest distance the table distinguishes, m (Webots: 0.07).
+    pub fn max_range_m(&self) -> f64 {
+        self.max_range_m
+    }
+
+    /// Mean raw value and noise sigma (raw units) at distance `d` m from the sensor.
+    pub fn response(&self, d: f64) -> (f64, f64) {
+        let t = &self.params.table;
+        let (raw, frac) = if d <= t[0].0 {
+            (t[0].1, t[0].2)
+        } else if d >= t[t.len() - 1].0 {
+            let l = t[t.len() - 1];
+            (l.1, l.2)
+        } else {
+            let k = t.partition_point(|e| e.0 <= d);
+            let (a, b) = (t[k - 1], t[k]);
+            let u = (d - a.0) / (b.0 - a.0);
+            (a.1 + u * (b.1 - a.1), a.2 + u * (b.2 - a.2))
+        };
+        (raw, frac * raw)
+    }
+
+    /// Distance from sensor `k` of a robot at `pose` to the nearest obstacle within
+    /// the table's range, m (`None` when nothing is in range). `me` is the robot's
+    /// own body index (skipped).
+    #[inline]
+    pub fn distance(&self, k: usize, pose: &Pose, me: usize, walls: &Walls, bodies: &Bodies) -> Option<f64> {
+        let o = pose.transform_point(self.params.positions[k]);
+        let dir = self.dirs[k].rotated(pose.theta);
+        let mut best = walls.ray_cast(o, dir, self.max_range_m).map(|h| h.0);
+        let reach = best.unwrap_or(self.max_range_m);
+        if let Some((s, _)) = bodies.ray_cast(o, dir, reach, me) {
+            best = Some(s);
+        }
+        best
+    }
+
+    /// Reads all 8 sensors of robot `me` at `pose`, drawing noise from `rng`.
+    pub fn sense<R: Rng + ?Sized>(
+        &self,
+        pose: &Pose,
+        me: usize,
+        walls: &Walls,
+        bodies: &Bodies,
+        rng: &mut R,
+    ) -> [u16; 8] {
+        let mut out = [0u16; 8];
+        for (k, o) in out.iter_mut().enumerate() {
+            let d = self.distance(k, pose, me, walls, bodies).unwrap_or(f64::INFINITY);
+            let (mean, sigma) = self.response(d);
+            let noise: f64 = StandardNormal.sample(rng);
+            let v = mean + noise * sigma * self.params.noise_scale;
+            *o = v.round().clamp(0.0, 4095.0) as u16;
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spec::WallSpec;
+    use rand::SeedableRng;
+
+    #[test]
+    fn response_matches_table_and_interpolates() {
+        let m = IrModel::new(IrParams::default());
+        for &(d, raw, frac) in &IrParams::default().table {
+            let (r, s) = m.response(d);
+            assert!((r - raw).abs() < 1e-9 && (s - frac * raw).abs() < 1e-9);
+        }
+        let (mid, _) = m.response(0.045);
+        assert!((mid - 0.5 * (158.03 + 120.0)).abs() < 1e-9);
+        assert_eq!(m.response(1.0).0, 67.19);
+        assert_eq!(m.response(-1.0).0, 4095.0);
+        // the paper's threshold of 150 is at about 4.2 cm (epuck.md)
+        let d150 = 0.04 + 0.01 * (158.03 - 150.0) / (158.03 - 120.0);
+        assert!((m.response(d150).0 - 150.0).abs() < 1e-9 && (d150 - 0.0421).abs() < 1e-3);
+    }
+
+    #[test]
+    fn right_sensor_sees_wall_on_the_right() {
+        let walls = Walls::new(&[WallSpec {
+            points: vec![Vec2::new(-1.0, 0.0), Vec2::new(1.0, 0.0)],
+            closed: false,
+        }]);
+        let mut bodies = Bodies::new();
+        let pose = Pose::new(0.0, 0.051, 0.0); // ps2 at y = 0.02 above the wall
+        bodies.rebuild([pose.position()].into_iter(), &[0.035]);
+        let mut p = IrParams::default();
+        p.noise_scale = 0.0;
+        let m = IrModel::new(p);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let raw = m.sense(&pose, 0, &walls, &bodies, &mut rng);
+        assert_eq!(raw[2], 384); // 383.84 at 2 cm
+        assert_eq!(raw[5], 67); // nothing on the left
+        assert!(raw[1] > 67 && raw[0] == 67, "{raw:?}"); // ps1 at 3.6 cm, ps0 out of range
+    }
+}

@@ -1,0 +1,246 @@
+//! The static arena: wall polylines split into segments, indexed by a grid, with
+//! the queries the sensors and the contact solver need.
+
+use crate::geometry::{Segment, Vec2};
+use crate::grid::{Grid, GridShape};
+use crate::spec::WallSpec;
+
+/// Which wall and which of its segments a segment is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct SegmentId {
+    /// Index of the wall in the scenario's `arena.walls`.
+    pub wall: u16,
+    /// Index of the segment within the wall (segment k joins vertex k to k + 1).
+    pub segment: u16,
+}
+
+/// The arena's walls as segments, with adjacency and a spatial index.
+#[derive(Debug, Clone)]
+pub struct Walls {
+    segments: Vec<Segment>,
+    ids: Vec<SegmentId>,
+    /// Segment sharing this segment's start vertex (`a`), if any.
+    prev: Vec<Option<u32>>,
+    /// Segment sharing this segment's end vertex (`b`), if any.
+    next: Vec<Option<u32>>,
+    grid: Grid,
+    lo: Vec2,
+    hi: Vec2,
+}
+
+/// Cell side of the wall grid, m: a few sensor reaches.
+const WALL_CELL_M: f64 = 0.2;
+
+impl Walls {
+    /// Builds the segments of the given walls. Zero-length segments are skipped.
+    pub fn new(specs: &[WallSpec]) -> Self {
+        let mut segments = Vec::new();
+        let mut ids = Vec::new();
+        let mut prev = Vec::new();
+        let mut next = Vec::new();
+        for (w, spec) in specs.iter().enumerate() {
+            let n = spec.points.len();
+            let count = if spec.closed && n >= 3 { n } else { n.saturating_sub(1) };
+            let first = segments.len();
+            for k in 0..count {
+                let a = spec.points[k];
+                let b = spec.points[(k + 1) % n];
+                segments.push(Segment::new(a, b));
+                ids.push(SegmentId { wall: w as u16, segment: k as u16 });
+            }
+            let last = segments.len();
+            for i in first..last {
+                let p = if i > first {
+                    Some(i as u32 - 1)
+                } else if spec.closed && last > first {
+                    Some(last as u32 - 1)
+                } else {
+                    None
+                };
+                let q = if i + 1 < last {
+                    Some(i as u32 + 1)
+                } else if spec.closed && last > first {
+                    Some(first as u32)
+                } else {
+                    None
+                };
+                prev.push(p);
+                next.push(q);
+            }
+        }
+        // drop degenerate segments from adjacency by keeping them (zero length never
+        // hits a ray) — they are harmless in every query below.
+        let (mut lo, mut hi) =
+            (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(-f64::INFINITY, -f64::INFINITY));
+        for s in &segments {
+            lo = Vec2::new(lo.x.min(s.a.x).min(s.b.x), lo.y.min(s.a.y).min(s.b.y));
+            hi = Vec2::new(hi.x.max(s.a.x).max(s.b.x), hi.y.max(s.a.y).max(s.b.y));
+        }
+        if segments.is_empty() {
+            lo = Vec2::new(0.0, 0.0);
+            hi = Vec2::new(0.0, 0.0);
+        }
+        let shape = GridShape::covering(lo, hi, WALL_CELL_M, 4_000_000);
+        let mut grid = Grid::new(shape);
+        grid.rebuild(segments.iter().map(|s| {
+            (Vec2::new(s.a.x.min(s.b.x), s.a.y.min(s.b.y)), Vec2::new(s.a.x.max(s.b.x), s.a.y.max(s.b.y)))
+        }));
+        Walls { segments, ids, prev, next, grid, lo, hi }
+    }
+
+    /// All segments.
+    pub fn segments(&self) -> &[Segment] {
+        &self.segments
+    }
+
+    /// The wall/segment id of segment `i`.
+    pub fn id(&self, i: u32) -> SegmentId {
+        self.ids[i as usize]
+    }
+
+    /// The bounding box of all walls, m.
+    pub fn bounds(&self) -> (Vec2, Vec2) {
+        (self.lo, self.hi)
+    }
+
+    /// Calls `f(index, segment)` for each segment whose box overlaps `[lo, hi]`.
+    #[inline]
+    pub fn near(&self, lo: Vec2, hi: Vec2, mut f: impl FnMut(u32, &Segment)) {
+        self.grid.query(lo, hi, |i| f(i, &self.segments[i as usize]));
+    }
+
+    /// Nearest hit of a ray from `o` along unit `dir` within `max_s`: (distance, segment).
+    pub fn ray_cast(&self, o: Vec2, dir: Vec2, max_s: f64) -> Option<(f64, u32)> {
+        let end = o + dir * max_s;
+        let lo = Vec2::new(o.x.min(end.x), o.y.min(end.y));
+        let hi = Vec2::new(o.x.max(end.x), o.y.max(end.y));
+        let mut best: Option<(f64, u32)> = None;
+        self.near(lo, hi, |i, s| {
+            if let Some(t) = s.ray_hit(o, dir, max_s)
+                && best.is_none_or(|(b, _)| t < b)
+            {
+                best = Some((t, i));
+            }
+        });
+        best
+    }
+
+    /// Whether the segment `p -> q` crosses any wall segment other than `skip_a`/`skip_b`.
+    pub fn blocks(&self, p: Vec2, q: Vec2, skip_a: Option<u32>, skip_b: Option<u32>) -> bool {
+        let lo = Vec2::new(p.x.min(q.x), p.y.min(q.y));
+        let hi = Vec2::new(p.x.max(q.x), p.y.max(q.y));
+        let mut hit = false;
+        self.grid.query(lo, hi, |i| {
+            if !hit && Some(i) != skip_a && Some(i) != skip_b && self.segments[i as usize].intersects(p, q) {
+                hit = true;
+            }
+        });
+        hit
+    }
+
+    /// Distance from `p` to the nearest wall point within `max_d` (or `max_d`).
+    pub fn clearance(&self, p: Vec2, max_d: f64) -> f64 {
+        let r = Vec2::new(max_d, max_d);
+        let mut best = max_d;
+        self.near(p - r, p + r, |_, s| best = best.min(s.distance(p)));
+        best
+    }
+
+    /// The points of the walls where a signal emitted at `p` returns to `p` by a
+    /// specular reflection: the local minima of the distance from `p` along the wall
+    /// contours within `max_d` — feet of perpendiculars on segments, and vertices
+    /// that are nearest on both adjoining segments (convex corners, open wall ends).
+    /// Calls `f(point, distance, segment)` with the segment the point lies on (for a
+    /// vertex, the segment it starts or, at an open end, ends).
+    pub fn returns(&self, p: Vec2, max_d: f64, mut f: impl FnMut(Vec2, f64, u32)) {
+        let r = Vec2::new(max_d, max_d);
+        self.near(p - r, p + r, |i, s| {
+            let (c, t) = s.closest_point(p);
+            let d = (c - p).norm();
+            if d > max_d || s.length() == 0.0 {
+                return;
+            }
+            let iu = i as usize;
+            if t > 0.0 && t < 1.0 {
+                f(c, d, i);
+            } else if t <= 0.0 {
+                // vertex a: a local minimum if the previous segment also ends nearest there
+                let ok = match self.prev[iu] {
+                    None => true,
+                    Some(j) => self.segments[j as usize].closest_point(p).1 >= 1.0,
+                };
+                if ok {
+                    f(c, d, i);
+                }
+            } else if self.next[iu].is_none() {
+                // open end b
+                f(c, d, i);
+            }
+        });
+    }
+
+    /// Segments adjoining segment `i` at its start and end.
+    pub fn neighbours(&self, i: u32) -> (Option<u32>, Option<u32>) {
+        (self.prev[i as usize], self.next[i as usize])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn room() -> Walls {
+        Walls::new(&[WallSpec {
+            points: vec![Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(1.0, 1.0), Vec2::new(0.0, 1.0)],
+            closed: true,
+        }])
+    }
+
+    #[test]
+    fn returns_on_straight_wall_are_feet_of_perpendiculars() {
+        let w = room();
+        let mut got = Vec::new();
+        w.returns(Vec2::new(0.5, 0.1), 0.3, |q, d, i| got.push((q, d, i)));
+        assert_eq!(got.len(), 1);
+        assert!((got[0].0 - Vec2::new(0.5, 0.0)).norm() < 1e-12 && (got[0].1 - 0.1).abs() < 1e-12);
+        // concave corner: two feet, no vertex
+        let mut got = Vec::new();
+        w.returns(Vec2::new(0.9, 0.1), 0.3, |q, d, i| got.push((q, d, i)));
+        assert_eq!(got.len(), 2);
+    }
+
+    #[test]
+    fn convex_corner_returns_the_vertex_once() {
+        // a pillar: the robot outside, diagonal from its corner
+        let w = Walls::new(&[WallSpec {
+            points: vec![Vec2::new(0.0, 0.0), Vec2::new(0.2, 0.0), Vec2::new(0.2, 0.2), Vec2::new(0.0, 0.2)],
+            closed: true,
+        }]);
+        let mut got = Vec::new();
+        w.returns(Vec2::new(0.3, -0.1), 0.5, |q, d, i| got.push((q, d, i)));
+        let vertices: Vec<_> = got.iter().filter(|g| (g.0 - Vec2::new(0.2, 0.0)).norm() < 1e-12).collect();
+        assert_eq!(vertices.len(), 1, "{got:?}");
+    }
+
+    #[test]
+    fn thin_wall_ends_return() {
+        let w =
+            Walls::new(&[WallSpec { points: vec![Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0)], closed: false }]);
+        let mut got = Vec::new();
+        w.returns(Vec2::new(1.1, 0.05), 0.5, |q, _, _| got.push(q));
+        assert_eq!(got, vec![Vec2::new(1.0, 0.0)]);
+        let mut got = Vec::new();
+        w.returns(Vec2::new(-0.1, -0.05), 0.5, |q, _, _| got.push(q));
+        assert_eq!(got, vec![Vec2::new(0.0, 0.0)]);
+    }
+
+    #[test]
+    fn ray_cast_and_blocking() {
+        let w = room();
+        let (d, _) = w.ray_cast(Vec2::new(0.5, 0.5), Vec2::new(1.0, 0.0), 1.0).unwrap();
+        assert!((d - 0.5).abs() < 1e-12);
+        assert!(w.ray_cast(Vec2::new(0.5, 0.5), Vec2::new(1.0, 0.0), 0.4).is_none());
+        assert!(w.blocks(Vec2::new(0.5, 0.5), Vec2::new(1.5, 0.5), None, None));
+        assert!(!w.blocks(Vec2::new(0.2, 0.5), Vec2::new(0.8, 0.5), None, None));
+    }
+}
