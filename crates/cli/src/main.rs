@@ -1,1 +1,120 @@
-fn main() {}
+//! `wallfollow`: the command-line tool. Thin: argument parsing, exit codes and
+//! progress only; the work is in the library crates.
+#![forbid(unsafe_code)]
+
+use anyhow::Context;
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use wallfollow_experiment::run::{RunOptions, run_to_dir};
+use wallfollow_experiment::scenario::{self, Override, ScenarioError};
+
+/// Multi-robot wall following on simulated e-puck robots, after "Wall-following
+/// Control of Multi-Robot Based on Moving Target Tracking and Obstacle Avoidance".
+///
+/// A scenario file (TOML) describes the arena, the robots and their controllers;
+/// `wallfollow run` simulates it and writes metrics, logs and plots.
+#[derive(Parser, Debug)]
+#[command(name = "wallfollow", version, about, long_about = None, after_help = EXAMPLES)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+const EXAMPLES: &str = "\
+Examples:
+  wallfollow run scenarios/paper-fig4.toml --out out/fig4
+      one leader following walls (paper Fig. 4); plot in out/fig4/trajectory.svg
+  wallfollow run scenarios/paper-fig4.toml --out out/r6 --set robots.leader.wall_follow.distance_m=0.06
+  wallfollow validate scenarios/paper-fig4.toml
+
+Exit codes: 0 success, 2 invalid input (nothing is written), 1 other failures.";
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Simulate a scenario and write summary.json, trajectory.csv, detections.csv,
+    /// trajectory.svg and trajectory.png into the output directory.
+    Run {
+        /// The scenario file (TOML).
+        scenario: PathBuf,
+        /// Output directory (created if missing; files in it are replaced only when
+        /// the run succeeds).
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Seed for every noise stream, replacing `experiment.seed`.
+        #[arg(long, value_name = "N")]
+        seed: Option<u64>,
+        /// Override a scenario field by its dotted path; robots by name, e.g.
+        /// `--set robots.leader.wall_follow.distance_m=0.06`,
+        /// `--set experiment.duration_s=30`. Repeatable, applied in order.
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<Override>,
+        /// Threads for sensing and control (results are identical for any count).
+        #[arg(long, default_value_t = 1, value_name = "N")]
+        threads: usize,
+        /// Skip trajectory.csv and detections.csv.
+        #[arg(long)]
+        no_logs: bool,
+        /// Skip trajectory.svg and trajectory.png.
+        #[arg(long)]
+        no_plots: bool,
+    },
+    /// Check a scenario (with overrides) without running it.
+    Validate {
+        /// The scenario file (TOML).
+        scenario: PathBuf,
+        /// Overrides, as for `run`.
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<Override>,
+    },
+}
+
+/// Input errors exit with 2, everything else with 1.
+fn exit_code(e: &anyhow::Error) -> u8 {
+    if e.downcast_ref::<ScenarioError>().is_some() { 2 } else { 1 }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(exit_code(&e))
+        }
+    }
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Run { scenario, out, seed, set, threads, no_logs, no_plots } => {
+            let s = scenario::load(&scenario, &set, seed)?;
+            let opts = RunOptions { threads, logs: !no_logs, plots: !no_plots };
+            let result =
+                run_to_dir(&s, &out, opts).with_context(|| format!("running {}", scenario.display()))?;
+            println!(
+                "{}: {} steps ({} s simulated); wrote {}",
+                s.name,
+                result.steps,
+                s.duration_s,
+                out.join("summary.json").display()
+            );
+            if !no_plots {
+                println!("plot: {}", out.join("trajectory.svg").display());
+            }
+            Ok(())
+        }
+        Command::Validate { scenario, set } => {
+            let s = scenario::load(&scenario, &set, None)?;
+            println!(
+                "{}: ok ({} walls, {} robots, {} s at dt {} s)",
+                scenario.display(),
+                s.world.walls.len(),
+                s.robots.len(),
+                s.duration_s,
+                s.world.dt_s
+            );
+            Ok(())
+        }
+    }
+}

@@ -12,13 +12,15 @@
 //!
 //! # Lost target
 //! When no detection carries the target's id (out of range, blocked, packet loss),
-//! the follower stops advancing and turns on the spot toward the side where it last
-//! saw the target, at [`TrackParams::search_turn_rad_s`]; the mode is
+//! the follower keeps its last tracking command for up to
+//! [`TrackParams::lost_hold_s`] (a lost packet or two must not stop it); after that
+//! it stops advancing and turns on the spot toward the side where it last saw the
+//! target, at [`TrackParams::search_turn_rad_s`]. Both count as
 //! [`Mode::TargetLost`]. Obstacle avoidance keeps priority.
 
 use crate::math::wrap_angle;
 use crate::wall_follow::saturate;
-use crate::{Controller, Decision, IR_COUNT, Mode, Readings, RobotId};
+use crate::{Controller, Decision, IR_COUNT, Mode, Readings, RobotId, WheelCommand};
 
 /// Which of the detections carrying the target's id to steer toward.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -50,12 +52,15 @@ pub struct TrackParams {
     pub kd_d: f64,
     /// Wheel speed limit, rad/s (6.28 = 1000 steps/s).
     pub max_wheel_rad_s: f64,
-    /// Forward wheel speed while avoiding, rad/s (default 1.5).
+    /// Forward wheel speed while avoiding, rad/s (default 0.5: mostly a turn on the spot).
     pub avoid_forward_rad_s: f64,
     /// Half the wheel speed difference while avoiding, rad/s (default 3.0).
     pub avoid_turn_rad_s: f64,
     /// Half the wheel speed difference while the target is lost, rad/s (default 1.5).
     pub search_turn_rad_s: f64,
+    /// How long the last tracking command is kept when the target is not received, s
+    /// (default 0.5).
+    pub lost_hold_s: f64,
 }
 
 impl Default for TrackParams {
@@ -70,9 +75,10 @@ impl Default for TrackParams {
             kp_d: 150.0,
             kd_d: 0.0,
             max_wheel_rad_s: 6.28,
-            avoid_forward_rad_s: 1.5,
+            avoid_forward_rad_s: 0.5,
             avoid_turn_rad_s: 3.0,
             search_turn_rad_s: 1.5,
+            lost_hold_s: 0.5,
         }
     }
 }
@@ -107,12 +113,15 @@ pub struct Track {
     params: TrackParams,
     last: Option<(f64, f64)>,
     last_bearing: f64,
+    /// last tracking command and how long the target has been missing, s
+    last_command: Option<WheelCommand>,
+    missing_s: f64,
 }
 
 impl Track {
     /// A follower with the given parameters.
     pub fn new(params: TrackParams) -> Self {
-        Track { params, last: None, last_bearing: 0.0 }
+        Track { params, last: None, last_bearing: 0.0, last_command: None, missing_s: 0.0 }
     }
 
     /// The parameters.
@@ -157,9 +166,13 @@ impl Controller for Track {
         let chosen = self.select_target(readings);
         if let Some(i) = chosen {
             self.last_bearing = readings.rab[i].bearing_rad;
+            self.missing_s = 0.0;
+        } else {
+            self.missing_s += readings.dt_s;
         }
         if let Some(a) = obstacle(&readings.ir_raw, p.ir_threshold) {
             self.last = None;
+            self.last_command = None;
             let t = match a {
                 Avoid::TurnLeft => p.avoid_turn_rad_s,
                 Avoid::TurnRight => -p.avoid_turn_rad_s,
@@ -174,14 +187,18 @@ impl Controller for Track {
             Some(i) => {
                 let d = readings.rab[i];
                 let (l, r) = self.track(d.bearing_rad, d.range_m, readings.dt_s);
-                Decision {
-                    wheels: saturate(l, r, p.max_wheel_rad_s),
-                    mode: Mode::Tracking,
-                    steered_to: Some(i),
-                }
+                let wheels = saturate(l, r, p.max_wheel_rad_s);
+                self.last_command = Some(wheels);
+                Decision { wheels, mode: Mode::Tracking, steered_to: Some(i) }
             }
             None => {
+                if let Some(wheels) = self.last_command
+                    && self.missing_s <= p.lost_hold_s
+                {
+                    return Decision { wheels, mode: Mode::TargetLost, steered_to: None };
+                }
                 self.last = None;
+                self.last_command = None;
                 let t = if self.last_bearing >= 0.0 { p.search_turn_rad_s } else { -p.search_turn_rad_s };
                 Decision {
                     wheels: saturate(-t, t, p.max_wheel_rad_s),
@@ -258,7 +275,13 @@ mod tests {
     fn lost_target_turns_toward_last_bearing() {
         let mut t = Track::new(TrackParams::default());
         let rab = [det(-0.4, 0.12, 0)];
-        t.step(&readings(&rab, [0; 8]));
+        let tracked = t.step(&readings(&rab, [0; 8])).wheels;
+        // a lost packet: keep going
+        let d = t.step(&readings(&[], [0; 8]));
+        assert_eq!((d.mode, d.wheels), (Mode::TargetLost, tracked));
+        for _ in 0..20 {
+            t.step(&readings(&[], [0; 8]));
+        }
         let d = t.step(&readings(&[], [0; 8]));
         assert_eq!(d.mode, Mode::TargetLost);
         assert!(d.wheels.left_rad_s > d.wheels.right_rad_s, "turns right, where it was");

@@ -86,6 +86,9 @@ pub struct WallFollowParams {
     /// Turn rate toward the wall side while no wall return is received, as a wheel
     /// speed difference, rad/s (default 1.0): the robot arcs until it finds a wall.
     pub search_turn_rad_s: f64,
+    /// How long the last command is kept when no wall return arrives (a lost
+    /// packet), before searching, s (default 0.3).
+    pub lost_hold_s: f64,
 }
 
 impl Default for WallFollowParams {
@@ -103,6 +106,7 @@ impl Default for WallFollowParams {
             switch_bearing_rad: 0.5,
             switch_range_m: 0.02,
             search_turn_rad_s: 1.0,
+            lost_hold_s: 0.3,
         }
     }
 }
@@ -131,12 +135,14 @@ pub fn outer_inner_to_left_right(phi_target: f64, omega_o: f64, omega_i: f64) ->
 pub struct WallFollow {
     params: WallFollowParams,
     last: Option<(f64, f64)>,
+    last_command: Option<WheelCommand>,
+    missing_s: f64,
 }
 
 impl WallFollow {
     /// A controller with the given parameters.
     pub fn new(params: WallFollowParams) -> Self {
-        WallFollow { params, last: None }
+        WallFollow { params, last: None, last_command: None, missing_s: 0.0 }
     }
 
     /// The parameters.
@@ -194,14 +200,20 @@ impl Controller for WallFollow {
                 let d = readings.rab[i];
                 let (o, inner) = self.outer_inner(d.bearing_rad, d.range_m, readings.dt_s);
                 let (l, r) = outer_inner_to_left_right(phi_t, o, inner);
-                Decision {
-                    wheels: saturate(l, r, p.max_wheel_rad_s),
-                    mode: Mode::WallFollow,
-                    steered_to: Some(i),
-                }
+                let wheels = saturate(l, r, p.max_wheel_rad_s);
+                self.last_command = Some(wheels);
+                self.missing_s = 0.0;
+                Decision { wheels, mode: Mode::WallFollow, steered_to: Some(i) }
             }
             None => {
+                self.missing_s += readings.dt_s;
+                if let Some(wheels) = self.last_command
+                    && self.missing_s <= p.lost_hold_s
+                {
+                    return Decision { wheels, mode: Mode::WallLost, steered_to: None };
+                }
                 self.last = None;
+                self.last_command = None;
                 // Arc toward the wall side until a wall is found.
                 let o = p.forward_rad_s + 0.5 * p.search_turn_rad_s;
                 let inner = p.forward_rad_s - 0.5 * p.search_turn_rad_s;

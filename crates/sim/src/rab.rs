@@ -203,7 +203,7 @@ impl RabMedium {
         let own_sigma = p.own_range_sigma;
 
         // Own signal returned by walls: path 2d, calibrated so a wall reads d.
-        if p.reflections {
+        if p.own_returns {
             let max_d = 0.5 * p.range_m * p.wall_reflectivity;
             walls.returns(r, max_d, |q, d, seg| {
                 let (pa, pb) = walls.neighbours(seg);

@@ -130,8 +130,13 @@ pub enum RangeNoise {
 pub struct RabParams {
     /// Whether robots emit and receive at all.
     pub enabled: bool,
-    /// Whether first-order reflections (off walls and bodies) reach receivers.
+    /// Whether reflected copies of other robots' messages (off walls and bodies) reach
+    /// receivers: the source of the mirror target (paper section 4.4).
     pub reflections: bool,
+    /// Whether a robot receives its own signal returned by walls and bodies: the
+    /// leader's wall sensing (paper section 4.2). Independent of `reflections`, so
+    /// mirror targets can be switched off without blinding the leader.
+    pub own_returns: bool,
     /// Maximum path length a message travels, m (ARGoS: 0.8).
     pub range_m: f64,
     /// Fraction of intensity a wall reflects (0-1).
@@ -157,13 +162,14 @@ impl Default for RabParams {
         RabParams {
             enabled: true,
             reflections: true,
+            own_returns: true,
             range_m: 0.8,
             wall_reflectivity: 0.7,
             body_reflectivity: 0.7,
             bearing_noise_rad: 2.0f64.to_radians(),
-            range_noise: RangeNoise::Inverse { sigma: 0.1 },
+            range_noise: RangeNoise::Inverse { sigma: 0.3 },
             own_range_sigma: 0.03,
-            loss_probability: 0.0,
+            loss_probability: 0.05,
             max_messages: 0,
         }
     }
