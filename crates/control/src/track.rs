@@ -74,7 +74,7 @@ impl Default for TrackParams {
             kd_phi: 0.0,
             kp_d: 150.0,
             kd_d: 0.0,
-            max_wheel_rad_s: 6.28,
+            max_wheel_rad_s: 2.0 * core::f64::consts::PI,
             avoid_forward_rad_s: 0.5,
             avoid_turn_rad_s: 3.0,
             search_turn_rad_s: 1.5,

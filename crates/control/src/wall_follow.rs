@@ -102,7 +102,7 @@ impl Default for WallFollowParams {
             kd_phi: 0.1,
             kp_r: 140.0,
             kd_r: 5.0,
-            max_wheel_rad_s: 6.28,
+            max_wheel_rad_s: 2.0 * core::f64::consts::PI,
             switch_bearing_rad: 0.5,
             switch_range_m: 0.02,
             search_turn_rad_s: 1.0,

@@ -1,1 +1,9 @@
-//! exp
+//! Experiments of wallfollow: scenario files (parse, override, validate) and what is
+//! built on them (runs, metrics, writers, plots).
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod metrics;
+pub mod plot;
+pub mod run;
+pub mod scenario;

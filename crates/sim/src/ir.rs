@@ -119,9 +119,7 @@ mod tests {
         let mut bodies = Bodies::new();
         let pose = Pose::new(0.0, 0.051, 0.0); // ps2 at y = 0.02 above the wall
         bodies.rebuild([pose.position()].into_iter(), &[0.035]);
-        let mut p = IrParams::default();
-        p.noise_scale = 0.0;
-        let m = IrModel::new(p);
+        let m = IrModel::new(IrParams { noise_scale: 0.0, ..Default::default() });
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
         let raw = m.sense(&pose, 0, &walls, &bodies, &mut rng);
         assert_eq!(raw[2], 384); // 383.84 at 2 cm

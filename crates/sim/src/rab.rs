@@ -420,10 +420,7 @@ mod tests {
         // wall at path 14.1 cm.
         let poses = [Pose::new(0.10, 0.05, 0.0), Pose::new(0.0, 0.05, 0.0)];
         let (walls, bodies) = setup(&poses);
-        let mut params = quiet();
-        params.wall_reflectivity = 1.0;
-        params.body_reflectivity = 0.0;
-        let m = RabMedium::new(params);
+        let m = RabMedium::new(RabParams { wall_reflectivity: 1.0, body_reflectivity: 0.0, ..quiet() });
         let mut out = Vec::new();
         m.receive(1, &poses, &walls, &bodies, &mut ChaCha8Rng::seed_from_u64(1), &mut out);
         let from0: Vec<_> = out.iter().filter(|d| d.reading.sender == 0).collect();
@@ -439,12 +436,12 @@ mod tests {
     fn reflections_off_gives_direct_only_and_walls_block() {
         let poses = [Pose::new(0.10, 0.05, 0.0), Pose::new(0.0, -0.05, 0.0)];
         let (walls, bodies) = setup(&poses);
-        let mut params = quiet();
-        params.reflections = false;
-        let m = RabMedium::new(params);
+        let m = RabMedium::new(RabParams { reflections: false, ..quiet() });
         let mut out = Vec::new();
         m.receive(1, &poses, &walls, &bodies, &mut ChaCha8Rng::seed_from_u64(1), &mut out);
-        assert!(out.is_empty(), "the wall is between them: {out:?}");
+        // only robot 1's own wall return: robot 0's message is blocked by the wall
+        assert!(out.iter().all(|d| d.reading.sender == 1), "the wall is between them: {out:?}");
+        assert_eq!(out.len(), 1);
     }
 
     #[test]
@@ -472,9 +469,7 @@ mod tests {
 
     #[test]
     fn measured_model_median_is_about_right() {
-        let mut params = quiet();
-        params.range_noise = RangeNoise::Measured;
-        let m = RabMedium::new(params);
+        let m = RabMedium::new(RabParams { range_noise: RangeNoise::Measured, ..quiet() });
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let mut v: Vec<f64> = (0..2001).map(|_| m.noisy_range(0.10, &mut rng)).collect();
         v.sort_by(f64::total_cmp);

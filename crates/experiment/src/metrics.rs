@@ -1,0 +1,617 @@
+//! Metrics of a run, computed from ground truth after every step (definitions in
+//! ../shared/guide/modeling.md and docs/metrics.md).
+//!
+//! The metrics are a post-step hook around the simulator: they read the world's
+//! state and never change it.
+
+use serde_json::{Map, Value, json};
+use wallfollow_control::Mode;
+use wallfollow_sim::{Provenance, Simulation, Vec2, WallSpec, WorldSpec};
+
+/// What a robot is measured as.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Role {
+    /// A wall follower with set point `R` (rim clearance), m.
+    WallFollower {
+        /// Set point `R`, m.
+        distance_m: f64,
+    },
+    /// A follower of robot `target` at distance `D` (centre to centre), m.
+    Follower {
+        /// Index of the target robot.
+        target: usize,
+        /// Set point `D`, m.
+        distance_m: f64,
+    },
+    /// Only the common metrics (contacts, clearance).
+    Other,
+}
+
+/// A wall contour as a closed loop with an arc-length parameter: a closed polygon
+/// itself, or an open polyline walked along one side and back along the other.
+#[derive(Debug, Clone)]
+pub struct Contour {
+    points: Vec<Vec2>,
+    closed: bool,
+    /// Cumulative length at each vertex.
+    cum: Vec<f64>,
+    /// Length of one side (the polyline's length).
+    side_len: f64,
+}
+
+impl Contour {
+    /// The contour of a wall.
+    pub fn new(w: &WallSpec) -> Self {
+        let mut pts = w.points.clone();
+        if w.closed {
+            pts.push(w.points[0]);
+        }
+        let mut cum = vec![0.0];
+        for k in 1..pts.len() {
+            let l = cum[k - 1] + (pts[k] - pts[k - 1]).norm();
+            cum.push(l);
+        }
+        let side_len = *cum.last().unwrap_or(&0.0);
+        Contour { points: pts, closed: w.closed, cum, side_len }
+    }
+
+    /// Length of the loop, m (twice the polyline for an open wall).
+    pub fn loop_len(&self) -> f64 {
+        if self.closed { self.side_len } else { 2.0 * self.side_len }
+    }
+
+    /// Distance from `p` to the wall and the loop parameter of its nearest point, m.
+    pub fn project(&self, p: Vec2) -> (f64, f64) {
+        let mut best = (f64::INFINITY, 0.0, 0.0);
+        for k in 1..self.points.len() {
+            let (a, b) = (self.points[k - 1], self.points[k]);
+            let seg = wallfollow_sim::Segment::new(a, b);
+            let (c, t) = seg.closest_point(p);
+            let d = (c - p).norm();
+            if d < best.0 {
+                let side = (b - a).cross(p - a);
+                best = (d, self.cum[k - 1] + t * (self.cum[k] - self.cum[k - 1]), side);
+            }
+        }
+        let (d, s, side) = best;
+        if self.closed || side >= 0.0 { (d, s) } else { (d, 2.0 * self.side_len - s) }
+    }
+
+    /// Difference of two loop parameters, wrapped to half a loop, m.
+    pub fn delta(&self, from: f64, to: f64) -> f64 {
+        let l = self.loop_len();
+        if l <= 0.0 {
+            return 0.0;
+        }
+        let mut d = (to - from) % l;
+        if d > 0.5 * l {
+            d -= l;
+        } else if d < -0.5 * l {
+            d += l;
+        }
+        d
+    }
+}
+
+/// A corner of the arena: a polyline vertex where the wall turns by more than 5
+/// degrees, or the end of an open wall.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Corner {
+    /// The vertex, m.
+    pub at: Vec2,
+    /// Previous and next vertices (`None` at an open end).
+    pub prev: Option<Vec2>,
+    /// Next vertex.
+    pub next: Option<Vec2>,
+}
+
+impl Corner {
+    /// Whether the corner is concave as seen from `p`: `p` lies inside the angle of
+    /// less than 180 degrees that the two walls make. Open ends are convex.
+    pub fn is_concave_from(&self, p: Vec2) -> bool {
+        let (Some(a), Some(c)) = (self.prev, self.next) else { return false };
+        let b = self.at;
+        let turn = (b - a).cross(c - b);
+        let l1 = (b - a).cross(p - a);
+        let l2 = (c - b).cross(p - b);
+        if turn > 0.0 { l1 > 0.0 && l2 > 0.0 } else { l1 < 0.0 && l2 < 0.0 }
+    }
+}
+
+/// The corners of the arena (see [`Corner`]).
+pub fn corners(walls: &[WallSpec]) -> Vec<Corner> {
+    let mut out = Vec::new();
+    for w in walls {
+        let n = w.points.len();
+        for k in 0..n {
+            let (prev, next) = if w.closed {
+                (Some(w.points[(k + n - 1) % n]), Some(w.points[(k + 1) % n]))
+            } else {
+                (k.checked_sub(1).map(|j| w.points[j]), w.points.get(k + 1).copied())
+            };
+            let b = w.points[k];
+            let keep = match (prev, next) {
+                (Some(a), Some(c)) => {
+                    let (u, v) = ((b - a).normalized(), (c - b).normalized());
+                    u.cross(v).atan2(u.dot(v)).abs() > 5f64.to_radians()
+                }
+                _ => true,
+            };
+            if keep {
+                out.push(Corner { at: b, prev, next });
+            }
+        }
+    }
+    out
+}
+
+/// Running sums of a signal: RMS and max of its absolute value.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Stat {
+    sum2: f64,
+    n: u64,
+    max_abs: f64,
+}
+
+impl Stat {
+    /// Adds a sample.
+    pub fn add(&mut self, x: f64) {
+        self.sum2 += x * x;
+        self.n += 1;
+        self.max_abs = self.max_abs.max(x.abs());
+    }
+    /// Root mean square (0 without samples).
+    pub fn rms(&self) -> f64 {
+        if self.n == 0 { 0.0 } else { (self.sum2 / self.n as f64).sqrt() }
+    }
+    /// Largest absolute sample (0 without samples).
+    pub fn max(&self) -> f64 {
+        self.max_abs
+    }
+    /// Number of samples.
+    pub fn count(&self) -> u64 {
+        self.n
+    }
+}
+
+#[derive(Debug, Clone)]
+struct WallAcc {
+    distance_m: f64,
+    contour: Contour,
+    last_s: f64,
+    progress: f64,
+    err: Stat,
+    straight: Stat,
+}
+
+#[derive(Debug, Clone, Default)]
+struct FollowAcc {
+    spacing: Stat,
+    deviation: Stat,
+    straight_dev: Stat,
+    concave_max: f64,
+    convex_max: f64,
+    steps: u64,
+    mirror_steps: u64,
+    avoid_steps: u64,
+    lost_steps: u64,
+    /// path deviation samples on straight stretches, for the zigzag after detrending
+    straight_series: Vec<(u64, f64)>,
+    last_turn_sign: i8,
+    reversals: u64,
+    /// heading change accumulated in the current turn-rate window, rad, and its steps
+    turn_acc: f64,
+    turn_steps: u64,
+    last_theta: Option<f64>,
+    /// corner zone radius for this follower, m
+    zone_m: f64,
+    travelled: f64,
+    last_pos: Option<Vec2>,
+}
+
+/// A robot's accumulated metrics.
+#[derive(Debug, Clone)]
+struct RobotAcc {
+    role: Role,
+    min_clearance: f64,
+    wall: Option<WallAcc>,
+    follow: Option<FollowAcc>,
+}
+
+/// All metrics of a run.
+#[derive(Debug, Clone)]
+pub struct Metrics {
+    robots: Vec<RobotAcc>,
+    corners: Vec<Corner>,
+    contours: Vec<Contour>,
+    /// Leaders' trajectories (for path deviation), one per robot that is a target.
+    trails: Vec<Vec<Vec2>>,
+    body_length: Vec<f64>,
+    dt: f64,
+    step: u64,
+}
+
+/// A follower is "at a corner" within this distance of where the chain's wall
+/// follower turns (modeling.md: within 15 cm of a concave corner), m. That turning
+/// point is the leader's set-point distance (`R` + body radius) from the vertex, so
+/// the zone is a disc of radius `CORNER_ZONE_M + R + body radius` around the vertex.
+pub const CORNER_ZONE_M: f64 = 0.15;
+/// Window over which a follower's turn rate is measured for turn reversals, s.
+pub const TURN_WINDOW_S: f64 = 0.25;
+/// Turn rates smaller than this count as straight (no sign), rad/s.
+pub const TURN_DEAD_BAND_RAD_S: f64 = 0.1;
+
+/// Smallest move that extends a trail, m.
+const TRAIL_STEP_M: f64 = 0.002;
+/// Path deviation is measured to the leader's trajectory over its last metre.
+pub const TRAIL_WINDOW_M: f64 = 1.0;
+/// Length of the straight line prepended to a leader's trail, m.
+const TRAIL_BACK_M: f64 = 1.0;
+
+/// The last [`TRAIL_WINDOW_M`] of a trail (points are about [`TRAIL_STEP_M`] apart).
+fn recent(trail: &[Vec2]) -> &[Vec2] {
+    let n = (TRAIL_WINDOW_M / TRAIL_STEP_M) as usize + 2;
+    &trail[trail.len().saturating_sub(n)..]
+}
+
+impl Metrics {
+    /// Metrics for the robots of `world` with the given roles (same order).
+    pub fn new(world: &WorldSpec, roles: &[Role]) -> Self {
+        let corners = corners(&world.walls);
+        let contours: Vec<Contour> = world.walls.iter().map(Contour::new).collect();
+        let robots = world
+            .robots
+            .iter()
+            .zip(roles)
+            .enumerate()
+            .map(|(i, (r, role))| {
+                let wall = match role {
+                    Role::WallFollower { distance_m } => {
+                        let p = r.pose.position();
+                        let nearest =
+                            contours.iter().min_by(|a, b| a.project(p).0.total_cmp(&b.project(p).0)).cloned();
+                        nearest.map(|contour| WallAcc {
+                            distance_m: *distance_m,
+                            last_s: contour.project(p).1,
+                            contour,
+                            progress: 0.0,
+                            err: Stat::default(),
+                            straight: Stat::default(),
+                        })
+                    }
+                    _ => None,
+                };
+                let follow = matches!(role, Role::Follower { .. }).then(|| FollowAcc {
+                    zone_m: CORNER_ZONE_M + chain_offset(world, roles, i),
+                    ..Default::default()
+                });
+                RobotAcc { role: *role, min_clearance: f64::INFINITY, wall, follow }
+            })
+            .collect();
+        let mut trails = vec![Vec::new(); world.robots.len()];
+        for (i, r) in world.robots.iter().enumerate() {
+            // the leader's path extends back along its initial heading, where its
+            // followers start
+            let back = wallfollow_sim::Vec2::from_angle(r.pose.theta) * TRAIL_BACK_M;
+            trails[i].push(r.pose.position() - back);
+            trails[i].push(r.pose.position());
+        }
+        Metrics {
+            robots,
+            corners,
+            contours,
+            trails,
+            body_length: world.robots.iter().map(|r| 2.0 * r.body.radius_m).collect(),
+            dt: world.dt_s,
+            step: 0,
+        }
+    }
+
+    /// Whether `p` is more than `margin` from every corner vertex.
+    fn straight(&self, p: Vec2, margin: f64) -> bool {
+        self.corners.iter().all(|c| (c.at - p).norm() > margin)
+    }
+
+    /// Distance from `p` to the nearest wall, m.
+    fn wall_distance(&self, p: Vec2) -> f64 {
+        self.contours.iter().map(|c| c.project(p).0).fold(f64::INFINITY, f64::min)
+    }
+
+    /// Reads the state after a step.
+    pub fn observe(&mut self, sim: &Simulation) {
+        self.step += 1;
+        let turn_window = (TURN_WINDOW_S / self.dt).round().max(1.0) as u64;
+        let states = sim.states();
+        // extend trails
+        for (i, st) in states.iter().enumerate() {
+            let p = st.pose.position();
+            let trail = &mut self.trails[i];
+            if trail.last().is_none_or(|q| (*q - p).norm() >= TRAIL_STEP_M) {
+                trail.push(p);
+            }
+        }
+        for i in 0..self.robots.len() {
+            let st = &states[i];
+            let p = st.pose.position();
+            let radius = sim.robots()[i].body.radius_m;
+            let body_len = self.body_length[i];
+            let role = self.robots[i].role;
+            self.robots[i].min_clearance = self.robots[i].min_clearance.min(st.clearance_m);
+            match role {
+                Role::WallFollower { .. } => {
+                    let wd = self.wall_distance(p);
+                    let straight = {
+                        let acc = self.robots[i].wall.as_ref();
+                        let margin = acc.map_or(0.0, |a| a.distance_m) + radius + body_len;
+                        self.straight(p, margin)
+                    };
+                    if let Some(acc) = self.robots[i].wall.as_mut() {
+                        let e = wd - radius - acc.distance_m;
+                        acc.err.add(e);
+                        if straight {
+                            acc.straight.add(e);
+                        }
+                        let s = acc.contour.project(p).1;
+                        acc.progress += acc.contour.delta(acc.last_s, s);
+                        acc.last_s = s;
+                    }
+                }
+                Role::Follower { target, distance_m } => {
+                    let tp = states[target].pose.position();
+                    let trail = recent(&self.trails[target]);
+                    let dev = polyline_distance(trail, p);
+                    let zone = self.robots[i].follow.as_ref().map_or(CORNER_ZONE_M, |f| f.zone_m);
+                    let near = |concave: bool| {
+                        self.corners
+                            .iter()
+                            .any(|c| (c.at - p).norm() <= zone && c.is_concave_from(p) == concave)
+                    };
+                    let (near_concave, near_convex) = (near(true), near(false));
+                    let straight = self.straight(p, zone);
+                    let det = sim.detections(i);
+                    let st_dec = st.decision;
+                    let step = self.step;
+                    let f = self.robots[i].follow.as_mut().expect("follower accumulator");
+                    f.steps += 1;
+                    f.spacing.add((tp - p).norm() - distance_m);
+                    f.deviation.add(dev);
+                    if near_concave {
+                        f.concave_max = f.concave_max.max(dev);
+                    }
+                    if near_convex {
+                        f.convex_max = f.convex_max.max(dev);
+                    }
+                    if straight {
+                        f.straight_dev.add(dev);
+                        // signed deviation: positive to the left of the leader's path
+                        f.straight_series.push((step, signed_polyline_distance(trail, p)));
+                    }
+                    match st_dec.mode {
+                        Mode::Avoiding => f.avoid_steps += 1,
+                        Mode::TargetLost => f.lost_steps += 1,
+                        _ => {}
+                    }
+                    if let Some(k) = st_dec.steered_to
+                        && det.get(k).is_some_and(|d| d.provenance.is_reflection())
+                    {
+                        f.mirror_steps += 1;
+                    }
+                    // turn reversals per metre: sign changes of the turn rate measured
+                    // over TURN_WINDOW_S windows (a dead band ignores near-straight driving)
+                    if let Some(th) = f.last_theta {
+                        f.turn_acc += wallfollow_control::math::wrap_angle(st.pose.theta - th);
+                        f.turn_steps += 1;
+                    }
+                    f.last_theta = Some(st.pose.theta);
+                    if f.turn_steps >= turn_window {
+                        let rate = f.turn_acc / (f.turn_steps as f64 * self.dt);
+                        f.turn_acc = 0.0;
+                        f.turn_steps = 0;
+                        let sign = if rate > TURN_DEAD_BAND_RAD_S {
+                            1
+                        } else if rate < -TURN_DEAD_BAND_RAD_S {
+                            -1
+                        } else {
+                            0
+                        };
+                        if sign != 0 {
+                            if f.last_turn_sign != 0 && sign != f.last_turn_sign {
+                                f.reversals += 1;
+                            }
+                            f.last_turn_sign = sign;
+                        }
+                    }
+                    if let Some(q) = f.last_pos {
+                        f.travelled += (p - q).norm();
+                    }
+                    f.last_pos = Some(p);
+                }
+                Role::Other => {}
+            }
+        }
+    }
+
+    /// The per-robot metrics, by robot name, as JSON objects.
+    pub fn finish(&self, sim: &Simulation) -> Map<String, Value> {
+        let mut out = Map::new();
+        let window = (1.0 / self.dt).round().max(1.0) as u64;
+        for (i, acc) in self.robots.iter().enumerate() {
+            let st = &sim.states()[i];
+            let mut m = Map::new();
+            m.insert("contacts".into(), json!(st.contacts));
+            m.insert("min_clearance_m".into(), json!(acc.min_clearance.min(st.clearance_m)));
+            if let Some(w) = &acc.wall {
+                let laps =
+                    if w.contour.loop_len() > 0.0 { w.progress.abs() / w.contour.loop_len() } else { 0.0 };
+                m.insert("laps".into(), json!(laps));
+                m.insert("wall_distance_error_rms_m".into(), json!(w.err.rms()));
+                m.insert("wall_distance_error_max_m".into(), json!(w.err.max()));
+                m.insert("straight_wall_distance_error_rms_m".into(), json!(w.straight.rms()));
+                m.insert("straight_wall_distance_error_max_m".into(), json!(w.straight.max()));
+            }
+            if let Some(f) = &acc.follow {
+                let steps = f.steps.max(1) as f64;
+                m.insert("spacing_error_rms_m".into(), json!(f.spacing.rms()));
+                m.insert("path_deviation_rms_m".into(), json!(f.deviation.rms()));
+                m.insert("path_deviation_max_m".into(), json!(f.deviation.max()));
+                m.insert("straight_path_deviation_rms_m".into(), json!(f.straight_dev.rms()));
+                m.insert("concave_path_deviation_max_m".into(), json!(f.concave_max));
+                m.insert("convex_path_deviation_max_m".into(), json!(f.convex_max));
+                m.insert("zigzag_rms_m".into(), json!(zigzag_rms(&f.straight_series, window)));
+                let per_m = if f.travelled > 0.0 { f.reversals as f64 / f.travelled } else { 0.0 };
+                m.insert("turn_reversals_per_m".into(), json!(per_m));
+                m.insert("mirror_lock_fraction".into(), json!(f.mirror_steps as f64 / steps));
+                m.insert("avoidance_fraction".into(), json!(f.avoid_steps as f64 / steps));
+                m.insert("target_lost_fraction".into(), json!(f.lost_steps as f64 / steps));
+            }
+            out.insert(sim.robots()[i].name.clone(), Value::Object(m));
+        }
+        out
+    }
+}
+
+/// Centre distance from the walls at which the wall follower leading `i`'s chain
+/// drives (`R` + body radius), m; 0 when the chain has no wall follower.
+fn chain_offset(world: &WorldSpec, roles: &[Role], i: usize) -> f64 {
+    let mut j = i;
+    for _ in 0..roles.len() {
+        match roles[j] {
+            Role::Follower { target, .. } if target < roles.len() => j = target,
+            Role::WallFollower { distance_m } => return distance_m + world.robots[j].body.radius_m,
+            _ => return 0.0,
+        }
+    }
+    0.0
+}
+
+/// RMS of a signal after removing its centred moving average over `window` samples,
+/// computed within runs of consecutive steps (straight stretches) only.
+pub fn zigzag_rms(series: &[(u64, f64)], window: u64) -> f64 {
+    let mut stat = Stat::default();
+    let mut start = 0;
+    while start < series.len() {
+        let mut end = start + 1;
+        while end < series.len() && series[end].0 == series[end - 1].0 + 1 {
+            end += 1;
+        }
+        let run = &series[start..end];
+        if run.len() as u64 >= window {
+            let half = (window / 2) as usize;
+            let mut prefix = vec![0.0];
+            for (_, v) in run {
+                prefix.push(prefix.last().copied().unwrap_or(0.0) + v);
+            }
+            for k in half..run.len().saturating_sub(half) {
+                let (a, b) = (k - half, (k + half + 1).min(run.len()));
+                let mean = (prefix[b] - prefix[a]) / (b - a) as f64;
+                stat.add(run[k].1 - mean);
+            }
+        }
+        start = end;
+    }
+    stat.rms()
+}
+
+/// Distance from `p` to a polyline, m (infinity for an empty one).
+pub fn polyline_distance(line: &[Vec2], p: Vec2) -> f64 {
+    signed_polyline_distance(line, p).abs()
+}
+
+/// Distance from `p` to a polyline, positive when `p` lies to the left of it.
+pub fn signed_polyline_distance(line: &[Vec2], p: Vec2) -> f64 {
+    match line.len() {
+        0 => f64::INFINITY,
+        1 => (line[0] - p).norm(),
+        _ => {
+            let mut best = (f64::INFINITY, 1.0);
+            for w in line.windows(2) {
+                let seg = wallfollow_sim::Segment::new(w[0], w[1]);
+                let (c, _) = seg.closest_point(p);
+                let d = (c - p).norm();
+                if d < best.0 {
+                    let side = (w[1] - w[0]).cross(p - w[0]);
+                    best = (d, if side >= 0.0 { 1.0 } else { -1.0 });
+                }
+            }
+            best.0 * best.1
+        }
+    }
+}
+
+/// Whether a detection was a reflected copy (for logs).
+pub fn is_mirror(p: &Provenance) -> bool {
+    p.is_reflection()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn square() -> WallSpec {
+        WallSpec {
+            points: vec![Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(1.0, 1.0), Vec2::new(0.0, 1.0)],
+            closed: true,
+        }
+    }
+
+    #[test]
+    fn contour_projection_and_wrap() {
+        let c = Contour::new(&square());
+        assert_eq!(c.loop_len(), 4.0);
+        let (d, s) = c.project(Vec2::new(0.5, 0.1));
+        assert!((d - 0.1).abs() < 1e-12 && (s - 0.5).abs() < 1e-12);
+        assert!((c.delta(3.9, 0.1) - 0.2).abs() < 1e-12);
+        assert!((c.delta(0.1, 3.9) + 0.2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn open_wall_is_a_loop_around_both_sides() {
+        let c =
+            Contour::new(&WallSpec { points: vec![Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0)], closed: false });
+        assert_eq!(c.loop_len(), 2.0);
+        assert!((c.project(Vec2::new(0.25, 0.1)).1 - 0.25).abs() < 1e-12);
+        assert!((c.project(Vec2::new(0.25, -0.1)).1 - 1.75).abs() < 1e-12);
+    }
+
+    #[test]
+    fn corners_of_a_notched_room() {
+        let w = WallSpec {
+            points: [
+                [0.0, 0.0],
+                [1.2, 0.0],
+                [1.2, 0.9],
+                [0.8, 0.9],
+                [0.8, 0.55],
+                [0.4, 0.55],
+                [0.4, 0.9],
+                [0.0, 0.9],
+            ]
+            .iter()
+            .map(|p| Vec2::new(p[0], p[1]))
+            .collect(),
+            closed: true,
+        };
+        let c = corners(&[w]);
+        assert_eq!(c.len(), 8);
+        // seen from inside the room: room corners and notch mouth concave, notch floor convex
+        assert!(c[0].is_concave_from(Vec2::new(0.1, 0.1)));
+        assert!(c[3].is_concave_from(Vec2::new(0.9, 0.8)));
+        assert!(!c[4].is_concave_from(Vec2::new(0.9, 0.45)));
+        assert!(!c[5].is_concave_from(Vec2::new(0.3, 0.45)));
+    }
+
+    #[test]
+    fn zigzag_removes_the_trend() {
+        let ramp: Vec<(u64, f64)> = (0..100).map(|k| (k, k as f64 * 0.01)).collect();
+        assert!(zigzag_rms(&ramp, 11) < 1e-9);
+        let zig: Vec<(u64, f64)> = (0..100).map(|k| (k, if k % 2 == 0 { 0.01 } else { -0.01 })).collect();
+        assert!((zigzag_rms(&zig, 11) - 0.01).abs() < 2e-3);
+    }
+
+    #[test]
+    fn signed_distance_sides() {
+        let l = [Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0)];
+        assert!(signed_polyline_distance(&l, Vec2::new(0.5, 0.2)) > 0.0);
+        assert!(signed_polyline_distance(&l, Vec2::new(0.5, -0.2)) < 0.0);
+    }
+}

@@ -1,0 +1,1259 @@
+//! Plots of runs: trajectory maps in the style of the paper's Fig. 4 and Fig. 5 (walls, each robot's
+//! path in its own colour, start and end poses), and general x–y and bar charts for reports and sweeps.
+//!
+//! Everything is drawn with `plotters`. Text is measured and rasterised with a subset of DejaVu Sans
+//! that is embedded in the binary (`assets/DejaVuSans-subset.ttf`, licence in
+//! `assets/LICENSE-DejaVu.txt`), so plotting never depends on the fonts of the machine. SVG files name
+//! the generic `sans-serif` family and are rendered with whatever sans-serif font the viewer has.
+//!
+//! Every writer renders the whole picture first, writes it to a temporary file in the directory of the
+//! output and renames it into place, so a failure never leaves a half-written plot behind. The output
+//! directory must exist.
+//!
+//! Units: world coordinates and radii are metres, headings radians (counter-clockwise from +x), image
+//! sizes pixels (SVG user units).
+
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use plotters::coord::Shift;
+use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint};
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+/// The embedded font: a Latin, Latin-1 and Greek subset of DejaVu Sans 2.37.
+static FONT_TTF: &[u8] = include_bytes!("../assets/DejaVuSans-subset.ttf");
+
+/// Font family every text of the plots uses (the embedded font is registered under this name).
+const FAMILY: &str = "sans-serif";
+
+/// Longest side of the plotting area of a trajectory plot, pixels.
+const TRAJ_LONG_SIDE_PX: f64 = 760.0;
+/// Shortest side of the plotting area of a trajectory plot, pixels (thin worlds get slack around them).
+const TRAJ_SHORT_SIDE_PX: f64 = 300.0;
+/// Height of the title strip, pixels.
+const TITLE_H: u32 = 44;
+/// Outer margin of every chart, pixels.
+const MARGIN: u32 = 12;
+/// Width reserved for the y tick labels and the y axis description, pixels.
+const Y_LABEL_AREA: u32 = 70;
+/// Height reserved for the x tick labels and the x axis description, pixels.
+const X_LABEL_AREA: u32 = 56;
+/// Height reserved for the category names of a bar chart (which has no x axis description), pixels.
+const BAR_X_LABEL_AREA: u32 = 36;
+/// Size of the title font (plotters size units; about pixels of ascent plus descent).
+const TITLE_FONT: f64 = 24.0;
+/// Size of the axis description font.
+const DESC_FONT: f64 = 18.0;
+/// Size of the tick label and legend font.
+const LABEL_FONT: f64 = 16.0;
+/// Smallest drawn body radius, pixels, so that tiny robots stay visible.
+const MIN_BODY_PX: f64 = 4.0;
+/// Path points closer than this to the last drawn one are skipped, metres.
+const DECIMATE_M: f64 = 0.001;
+
+/// Colour of the walls.
+const WALL_COLOR: RGBColor = RGBColor(40, 40, 40);
+/// Colour of the grid lines.
+const GRID_COLOR: RGBColor = RGBColor(225, 225, 225);
+/// Colour of the axes and of the text.
+const INK: RGBColor = RGBColor(30, 30, 30);
+/// Colour of the legend's generic start and end markers.
+const NEUTRAL: RGBColor = RGBColor(110, 110, 110);
+
+/// An sRGB colour, 8 bits a channel (red, green, blue).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Rgb(pub u8, pub u8, pub u8);
+
+impl Rgb {
+    fn plotters(self) -> RGBColor {
+        RGBColor(self.0, self.1, self.2)
+    }
+}
+
+/// One robot of a trajectory plot.
+#[derive(Debug, Clone, Copy)]
+pub struct PlotRobot<'a> {
+    /// Name shown in the legend.
+    pub name: &'a str,
+    /// Colour of its path and pose markers.
+    pub color: Rgb,
+    /// Positions of its reference point over time, world frame, metres. Non-finite points break the
+    /// line.
+    pub path: &'a [[f64; 2]],
+    /// Start pose: x, y in metres, heading theta in radians.
+    pub start: [f64; 3],
+    /// End pose: x, y in metres, heading theta in radians.
+    pub end: [f64; 3],
+    /// Body radius, metres (the pose circles are drawn at this size).
+    pub radius_m: f64,
+}
+
+/// A map of walls and robot trajectories (the paper's Fig. 4 and Fig. 5).
+#[derive(Debug, Clone, Copy)]
+pub struct TrajectoryPlot<'a> {
+    /// Title printed above the map.
+    pub title: &'a str,
+    /// Walls as polylines of vertices in metres; the flag is true for a closed polyline (its last
+    /// vertex joins its first).
+    pub walls: &'a [(Vec<[f64; 2]>, bool)],
+    /// Robots, drawn in this order (later robots on top).
+    pub robots: &'a [PlotRobot<'a>],
+}
+
+/// One line of an [`XyPlot`] or one colour of a [`BarPlot`].
+#[derive(Debug, Clone, Copy)]
+pub struct Series<'a> {
+    /// Name shown in the legend.
+    pub label: &'a str,
+    /// Colour of the line, markers and error bars.
+    pub color: Rgb,
+    /// Points as (x, centre, low, high) in the units of the axes: the line goes through (x, centre),
+    /// usually a mean or median, and an error bar spans low..high. A non-finite centre breaks the line
+    /// and drops the point; a non-finite low or high drops only its error bar.
+    pub points: &'a [(f64, f64, f64, f64)],
+}
+
+/// A general chart of one or more series against a numeric x.
+#[derive(Debug, Clone, Copy)]
+pub struct XyPlot<'a> {
+    /// Title printed above the chart.
+    pub title: &'a str,
+    /// Description of the x axis, units included, e.g. "noise σ (m)".
+    pub x_label: &'a str,
+    /// Description of the y axis, units included.
+    pub y_label: &'a str,
+    /// The series, drawn in this order.
+    pub series: &'a [Series<'a>],
+}
+
+/// A grouped bar chart: one group of bars per category, one bar per series in each group (e.g. one
+/// category per controller, one series per metric, or the other way round).
+#[derive(Debug, Clone, Copy)]
+pub struct BarPlot<'a> {
+    /// Title printed above the chart.
+    pub title: &'a str,
+    /// Description of the y axis, units included.
+    pub y_label: &'a str,
+    /// Category names along the x axis.
+    pub categories: &'a [&'a str],
+    /// The series. Each point is (index, value, low, high): `index` is the category index (an integer
+    /// stored as f64), the bar rises from 0 to `value` and an error bar spans low..high, all in the
+    /// units of the y axis. Points with an out-of-range index or a non-finite value are skipped; a
+    /// non-finite low or high drops only the error bar.
+    pub series: &'a [Series<'a>],
+}
+
+/// Why a plot could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// Writing, renaming or naming the output (or its temporary file) failed.
+    #[error("cannot write plot {path}: {source}")]
+    Io {
+        /// The file that was being written.
+        path: PathBuf,
+        /// The underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The plotting library failed while drawing or encoding.
+    #[error("cannot draw plot: {0}")]
+    Draw(String),
+    /// The embedded font could not be parsed (it is part of the build, so this is a bug).
+    #[error("the embedded plot font is invalid")]
+    Font,
+}
+
+/// Colour of the robot with this index: red, green, blue, orange, purple, brown, pink, grey, olive and
+/// cyan, then again from red. The first two match the paper's Fig. 5 (leader red, follower green).
+pub fn default_color(index: usize) -> Rgb {
+    const PALETTE: [Rgb; 10] = [
+        Rgb(214, 39, 40),
+        Rgb(44, 160, 44),
+        Rgb(31, 119, 180),
+        Rgb(255, 127, 14),
+        Rgb(148, 103, 189),
+        Rgb(140, 86, 75),
+        Rgb(227, 119, 194),
+        Rgb(127, 127, 127),
+        Rgb(188, 189, 34),
+        Rgb(23, 190, 207),
+    ];
+    PALETTE[index % PALETTE.len()]
+}
+
+/// Parses a colour: `#rrggbb` (hex digits, either case) or one of the CSS names red, green, blue,
+/// black, white, orange, purple, brown, gray (or grey), cyan, magenta, with the CSS values. Surrounding
+/// white space and the case of names are ignored. `None` for anything else.
+pub fn parse_color(s: &str) -> Option<Rgb> {
+    let s = s.trim();
+    if let Some(hex) = s.strip_prefix('#') {
+        if hex.len() != 6 || !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
+            return None;
+        }
+        let channel = |i: usize| u8::from_str_radix(&hex[i..i + 2], 16).ok();
+        return Some(Rgb(channel(0)?, channel(2)?, channel(4)?));
+    }
+    let rgb = match s.to_ascii_lowercase().as_str() {
+        "red" => Rgb(255, 0, 0),
+        "green" => Rgb(0, 128, 0),
+        "blue" => Rgb(0, 0, 255),
+        "black" => Rgb(0, 0, 0),
+        "white" => Rgb(255, 255, 255),
+        "orange" => Rgb(255, 165, 0),
+        "purple" => Rgb(128, 0, 128),
+        "brown" => Rgb(165, 42, 42),
+        "gray" | "grey" => Rgb(128, 128, 128),
+        "cyan" => Rgb(0, 255, 255),
+        "magenta" => Rgb(255, 0, 255),
+        _ => return None,
+    };
+    Some(rgb)
+}
+
+/// Writes the trajectory map as an SVG file at `out` (replacing it atomically).
+pub fn trajectory_svg(plot: &TrajectoryPlot, out: &Path) -> Result<(), PlotError> {
+    let layout = TrajLayout::new(plot)?;
+    write_svg(out, layout.size, |root| draw_trajectory(root, plot, &layout))
+}
+
+/// Writes the trajectory map as a PNG file at `out` (replacing it atomically), one pixel per SVG unit.
+pub fn trajectory_png(plot: &TrajectoryPlot, out: &Path) -> Result<(), PlotError> {
+    let layout = TrajLayout::new(plot)?;
+    write_png(out, layout.size, |root| draw_trajectory(root, plot, &layout))
+}
+
+/// Writes the x–y chart as an SVG file at `out` (replacing it atomically): per series a line through
+/// the centre values, a marker and a low..high error bar at every point, and a legend.
+pub fn xy_svg(plot: &XyPlot, out: &Path) -> Result<(), PlotError> {
+    let (size, legend) = xy_layout(plot)?;
+    write_svg(out, size, |root| draw_xy(root, plot, legend))
+}
+
+/// Writes the x–y chart of [`xy_svg`] as a PNG file at `out` (replacing it atomically).
+pub fn xy_png(plot: &XyPlot, out: &Path) -> Result<(), PlotError> {
+    let (size, legend) = xy_layout(plot)?;
+    write_png(out, size, |root| draw_xy(root, plot, legend))
+}
+
+/// Writes the grouped bar chart as an SVG file at `out` (replacing it atomically): bars from zero to
+/// the values, a low..high error bar on each, category names under the groups and a legend.
+pub fn bar_svg(plot: &BarPlot, out: &Path) -> Result<(), PlotError> {
+    let (size, legend) = bar_layout(plot)?;
+    write_svg(out, size, |root| draw_bars(root, plot, legend))
+}
+
+/// Writes the grouped bar chart of [`bar_svg`] as a PNG file at `out` (replacing it atomically).
+pub fn bar_png(plot: &BarPlot, out: &Path) -> Result<(), PlotError> {
+    let (size, legend) = bar_layout(plot)?;
+    write_png(out, size, |root| draw_bars(root, plot, legend))
+}
+
+/// Image size and legend width of an x–y chart, pixels.
+fn xy_layout(plot: &XyPlot) -> Result<((u32, u32), u32), PlotError> {
+    ensure_font()?;
+    let legend = legend_width(plot.series.iter().map(|s| s.label))?;
+    Ok(((Y_LABEL_AREA + 2 * MARGIN + 720 + legend, TITLE_H + X_LABEL_AREA + 2 * MARGIN + 420), legend))
+}
+
+/// Image size and legend width of a bar chart, pixels: wider with more bars.
+fn bar_layout(plot: &BarPlot) -> Result<((u32, u32), u32), PlotError> {
+    ensure_font()?;
+    let legend = legend_width(plot.series.iter().map(|s| s.label))?;
+    let per_group = 40 + 28 * plot.series.len().max(1) as u32;
+    let plot_w = (per_group * plot.categories.len().max(1) as u32).clamp(420, 1100);
+    Ok(((Y_LABEL_AREA + 2 * MARGIN + plot_w + legend, TITLE_H + BAR_X_LABEL_AREA + 2 * MARGIN + 420), legend))
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Fonts, errors, files
+
+fn ensure_font() -> Result<(), PlotError> {
+    static REGISTERED: OnceLock<bool> = OnceLock::new();
+    let ok = *REGISTERED.get_or_init(|| {
+        plotters::style::register_font(FAMILY, FontStyle::Normal, FONT_TTF).is_ok()
+            && plotters::style::register_font(FAMILY, FontStyle::Bold, FONT_TTF).is_ok()
+    });
+    if ok { Ok(()) } else { Err(PlotError::Font) }
+}
+
+fn draw_err(e: impl std::fmt::Display) -> PlotError {
+    PlotError::Draw(e.to_string())
+}
+
+fn font(size: f64) -> TextStyle<'static> {
+    (FAMILY, size).into_font().color(&INK)
+}
+
+/// A fresh hidden path in the directory of `out`, with the same extension.
+fn temp_path(out: &Path) -> Result<PathBuf, PlotError> {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let Some(name) = out.file_name().and_then(|n| n.to_str()) else {
+        return Err(PlotError::Io {
+            path: out.to_path_buf(),
+            source: std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file name"),
+        });
+    };
+    let ext = out.extension().and_then(|e| e.to_str()).map(|e| format!(".{e}")).unwrap_or_default();
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    Ok(out.with_file_name(format!(".{name}.tmp-{}-{n}{ext}", std::process::id())))
+}
+
+/// Renames `tmp` to `out`, removing `tmp` if that fails.
+fn commit(tmp: &Path, out: &Path) -> Result<(), PlotError> {
+    fs::rename(tmp, out).map_err(|source| {
+        let _ = fs::remove_file(tmp);
+        PlotError::Io { path: out.to_path_buf(), source }
+    })
+}
+
+/// Writes `bytes` to a temporary file next to `out`, then renames it to `out`.
+fn write_atomic(out: &Path, bytes: &[u8]) -> Result<(), PlotError> {
+    let tmp = temp_path(out)?;
+    let written = fs::File::create(&tmp).and_then(|mut f| {
+        f.write_all(bytes)?;
+        f.sync_all()
+    });
+    if let Err(source) = written {
+        let _ = fs::remove_file(&tmp);
+        return Err(PlotError::Io { path: tmp, source });
+    }
+    commit(&tmp, out)
+}
+
+fn write_svg<F>(out: &Path, size: (u32, u32), draw: F) -> Result<(), PlotError>
+where
+    F: FnOnce(&DrawingArea<SVGBackend, Shift>) -> Result<(), PlotError>,
+{
+    ensure_font()?;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+        draw(&root)?;
+        root.present().map_err(draw_err)?;
+    }
+    write_atomic(out, svg.as_bytes())
+}
+
+/// Renders into an RGB buffer and encodes it with the `png` crate (lighter than plotters' encoder,
+/// which pulls in the whole `image` crate).
+fn write_png<F>(out: &Path, size: (u32, u32), draw: F) -> Result<(), PlotError>
+where
+    F: FnOnce(&DrawingArea<BitMapBackend, Shift>) -> Result<(), PlotError>,
+{
+    ensure_font()?;
+    let mut rgb = vec![0u8; size.0 as usize * size.1 as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
+        draw(&root)?;
+        root.present().map_err(draw_err)?;
+    }
+    let mut encoded = Vec::new();
+    {
+        let mut encoder = png::Encoder::new(&mut encoded, size.0, size.1);
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        encoder.set_compression(png::Compression::Balanced);
+        let mut writer = encoder.write_header().map_err(draw_err)?;
+        writer.write_image_data(&rgb).map_err(draw_err)?;
+        writer.finish().map_err(draw_err)?;
+    }
+    write_atomic(out, &encoded)
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Axes helpers
+
+/// A closed interval that grows to hold finite values.
+#[derive(Debug, Clone, Copy)]
+struct Span {
+    lo: f64,
+    hi: f64,
+}
+
+impl Span {
+    const EMPTY: Span = Span { lo: f64::INFINITY, hi: f64::NEG_INFINITY };
+
+    fn add(&mut self, v: f64) {
+        if v.is_finite() {
+            self.lo = self.lo.min(v);
+            self.hi = self.hi.max(v);
+        }
+    }
+
+    fn is_empty(&self) -> bool {
+        self.lo > self.hi
+    }
+
+    fn len(&self) -> f64 {
+        self.hi - self.lo
+    }
+
+    /// Pads by `frac` of the length on each side; a point grows to `min_len`, an empty span becomes
+    /// `0..1`.
+    fn padded(self, frac: f64, min_len: f64) -> Span {
+        if self.is_empty() {
+            return Span { lo: 0.0, hi: 1.0 };
+        }
+        let len = self.len();
+        if len < 1e-12 {
+            let half = (self.lo.abs() * 0.1).max(min_len / 2.0);
+            return Span { lo: self.lo - half, hi: self.hi + half };
+        }
+        let pad = len * frac;
+        Span { lo: self.lo - pad, hi: self.hi + pad }
+    }
+}
+
+/// A "nice" tick step (1, 2 or 5 times a power of ten) giving about `count` ticks over `len`.
+fn nice_step(len: f64, count: f64) -> f64 {
+    let raw = (len / count.max(1.0)).max(1e-300);
+    let mag = 10f64.powf(raw.log10().floor());
+    let norm = raw / mag;
+    // Round to the nearest nice value on a log scale (so the count lands within about ×1.6 of the wish).
+    let nice = if norm < 1.5 {
+        1.0
+    } else if norm < 3.3 {
+        2.0
+    } else if norm < 7.0 {
+        5.0
+    } else {
+        10.0
+    };
+    nice * mag
+}
+
+/// A linear f64 axis over a span with tick marks (and grid lines) exactly at the given values.
+struct TickAxis {
+    span: Span,
+    ticks: Vec<f64>,
+}
+
+impl TickAxis {
+    /// An axis over `span` with ticks at the multiples of `step` inside it.
+    fn new(span: Span, step: f64) -> Self {
+        TickAxis { span, ticks: ticks(span, step) }
+    }
+}
+
+impl Ranged for TickAxis {
+    type FormatOption = DefaultFormatting;
+    type ValueType = f64;
+
+    fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
+        let t = (value - self.span.lo) / self.span.len();
+        let px = limit.0 as f64 + t * (limit.1 - limit.0) as f64;
+        // `as` saturates, so far-away points stay far away instead of wrapping round.
+        (px + 1e-3).floor() as i32
+    }
+
+    fn key_points<H: KeyPointHint>(&self, hint: H) -> Vec<f64> {
+        if hint.weight().allow_light_points() { Vec::new() } else { self.ticks.clone() }
+    }
+
+    fn range(&self) -> std::ops::Range<f64> {
+        self.span.lo..self.span.hi
+    }
+}
+
+/// Multiples of `step` inside `span`.
+fn ticks(span: Span, step: f64) -> Vec<f64> {
+    let first = (span.lo / step).ceil() as i64;
+    let last = (span.hi / step).floor() as i64;
+    if last < first || last - first > 1000 {
+        return Vec::new();
+    }
+    (first..=last).map(|i| i as f64 * step).collect()
+}
+
+/// Formats tick values that are multiples of `step`.
+fn tick_formatter(step: f64) -> impl Fn(&f64) -> String {
+    move |v: &f64| {
+        // Snap values that are zero up to rounding, so that no "-0.0" appears.
+        let v = if v.abs() < step * 1e-6 { 0.0 } else { *v };
+        if !(1e-4..1e6).contains(&step) {
+            return format!("{v:.1e}");
+        }
+        let decimals = (-step.log10().floor()).max(0.0) as usize;
+        format!("{v:.decimals$}")
+    }
+}
+
+/// Width of the legend strip for these labels, pixels (0 when there is nothing to list).
+fn legend_width<'a>(labels: impl Iterator<Item = &'a str>) -> Result<u32, PlotError> {
+    let mut widest = 0;
+    let mut any = false;
+    for label in labels {
+        any = true;
+        let (w, _) = font(LABEL_FONT)
+            .font
+            .layout_box(label)
+            .map(|((x0, _), (x1, _))| (x1 - x0, 0))
+            .map_err(draw_err)?;
+        widest = widest.max(w.max(0) as u32);
+    }
+    Ok(if any { (widest + 66).clamp(120, 360) } else { 0 })
+}
+
+/// Splits off the title strip and draws the title centred in it; returns the area below.
+fn titled<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+) -> Result<DrawingArea<DB, Shift>, PlotError> {
+    root.fill(&WHITE).map_err(draw_err)?;
+    let (top, rest) = root.split_vertically(TITLE_H);
+    let (w, h) = top.dim_in_pixel();
+    let style = font(TITLE_FONT).pos(Pos::new(HPos::Center, VPos::Center));
+    top.draw_text(title, &style, ((w / 2) as i32, (h / 2 + 4) as i32)).map_err(draw_err)?;
+    Ok(rest)
+}
+
+/// One entry of a legend: its marker and its label.
+enum LegendKey {
+    /// A robot: a short line in its colour with a filled dot.
+    Robot(RGBColor),
+    /// A series: a line in its colour with a dot and an error bar.
+    Line(RGBColor),
+    /// A bar series: a filled square.
+    Bar(RGBColor),
+    /// A wall: a short thick dark line.
+    Wall,
+    /// A start pose: hollow circle with a heading tick.
+    Start,
+    /// An end pose: filled circle with a heading tick.
+    End,
+}
+
+/// Draws the legend entries from the top of `area`, starting `top` pixels down.
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    top: i32,
+    entries: &[(LegendKey, &str)],
+) -> Result<(), PlotError> {
+    const ROW: i32 = 26;
+    let x0 = 14;
+    let text_x = x0 + 46;
+    let text_style = font(LABEL_FONT).pos(Pos::new(HPos::Left, VPos::Center));
+    let mut y = top + ROW / 2;
+    for (key, label) in entries {
+        let mid = (x0 + 18, y);
+        match key {
+            LegendKey::Robot(c) => {
+                area.draw(&PathElement::new(vec![(x0, y), (x0 + 36, y)], c.stroke_width(2)))
+                    .map_err(draw_err)?;
+                area.draw(&Circle::new(mid, 4, c.filled())).map_err(draw_err)?;
+            }
+            LegendKey::Line(c) => {
+                area.draw(&PathElement::new(vec![(x0, y), (x0 + 36, y)], c.stroke_width(2)))
+                    .map_err(draw_err)?;
+                area.draw(&PathElement::new(vec![(mid.0, y - 8), (mid.0, y + 8)], c.stroke_width(1)))
+                    .map_err(draw_err)?;
+                area.draw(&Circle::new(mid, 4, c.filled())).map_err(draw_err)?;
+            }
+            LegendKey::Bar(c) => {
+                area.draw(&Rectangle::new([(x0 + 8, y - 8), (x0 + 28, y + 8)], c.filled()))
+                    .map_err(draw_err)?;
+            }
+            LegendKey::Wall => {
+                area.draw(&PathElement::new(vec![(x0, y), (x0 + 36, y)], WALL_COLOR.stroke_width(4)))
+                    .map_err(draw_err)?;
+            }
+            LegendKey::Start => {
+                area.draw(&Circle::new(mid, 8, NEUTRAL.stroke_width(2))).map_err(draw_err)?;
+                area.draw(&PathElement::new(vec![mid, (mid.0 + 13, y)], NEUTRAL.stroke_width(2)))
+                    .map_err(draw_err)?;
+            }
+            LegendKey::End => {
+                area.draw(&Circle::new(mid, 8, NEUTRAL.filled())).map_err(draw_err)?;
+                area.draw(&PathElement::new(vec![mid, (mid.0 + 8, y)], WHITE.stroke_width(2)))
+                    .map_err(draw_err)?;
+                area.draw(&PathElement::new(vec![(mid.0 + 8, y), (mid.0 + 13, y)], NEUTRAL.stroke_width(2)))
+                    .map_err(draw_err)?;
+            }
+        }
+        area.draw_text(label, &text_style, (text_x, y)).map_err(draw_err)?;
+        y += ROW;
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Trajectory map
+
+/// Pixel layout of a trajectory plot with an equal-aspect world window.
+struct TrajLayout {
+    /// Image size, pixels.
+    size: (u32, u32),
+    /// World window shown, metres (same metres per pixel on both axes).
+    x: Span,
+    y: Span,
+    /// Width of the legend strip on the right, pixels.
+    legend: u32,
+    /// Common tick step of both axes, metres.
+    step: f64,
+}
+
+impl TrajLayout {
+    fn new(plot: &TrajectoryPlot) -> Result<Self, PlotError> {
+        ensure_font()?;
+        let (mut x, mut y) = (Span::EMPTY, Span::EMPTY);
+        for (wall, _) in plot.walls {
+            for p in wall {
+                if p[0].is_finite() && p[1].is_finite() {
+                    x.add(p[0]);
+                    y.add(p[1]);
+                }
+            }
+        }
+        for r in plot.robots {
+            for p in r.path {
+                if p[0].is_finite() && p[1].is_finite() {
+                    x.add(p[0]);
+                    y.add(p[1]);
+                }
+            }
+            let reach = if r.radius_m.is_finite() { r.radius_m.max(0.0) * 1.7 } else { 0.0 };
+            for pose in [r.start, r.end] {
+                if pose[0].is_finite() && pose[1].is_finite() {
+                    x.add(pose[0] - reach);
+                    x.add(pose[0] + reach);
+                    y.add(pose[1] - reach);
+                    y.add(pose[1] + reach);
+                }
+            }
+        }
+        if x.is_empty() || y.is_empty() {
+            x = Span { lo: -1.0, hi: 1.0 };
+            y = Span { lo: -1.0, hi: 1.0 };
+        }
+        // A margin of 4 % of the larger side (at least 5 cm) around everything.
+        let pad = (x.len().max(y.len()) * 0.04).max(0.05);
+        x = Span { lo: x.lo - pad, hi: x.hi + pad };
+        y = Span { lo: y.lo - pad, hi: y.hi + pad };
+
+        // Plotting area in pixels: the long side fixed, the short side from the aspect ratio, but not
+        // thinner than TRAJ_SHORT_SIDE_PX; the world window then grows along the axis with slack so
+        // that metres per pixel are the same on both axes.
+        let (dx, dy) = (x.len(), y.len());
+        let (pw, ph) = if dx >= dy {
+            (TRAJ_LONG_SIDE_PX, (TRAJ_LONG_SIDE_PX * dy / dx).max(TRAJ_SHORT_SIDE_PX))
+        } else {
+            ((TRAJ_LONG_SIDE_PX * dx / dy).max(TRAJ_SHORT_SIDE_PX), TRAJ_LONG_SIDE_PX)
+        };
+        let (pw, ph) = (pw.round(), ph.round());
+        let m_per_px = (dx / pw).max(dy / ph);
+        let grow = |s: Span, px: f64| {
+            let c = (s.lo + s.hi) / 2.0;
+            Span { lo: c - px * m_per_px / 2.0, hi: c + px * m_per_px / 2.0 }
+        };
+        let (x, y) = (grow(x, pw), grow(y, ph));
+        let step = nice_step(x.len().max(y.len()), TRAJ_LONG_SIDE_PX / 95.0);
+
+        let mut names: Vec<&str> = plot.robots.iter().map(|r| r.name).collect();
+        names.extend(["wall", "start", "end"]);
+        let legend = legend_width(names.into_iter())?;
+        let size = (
+            pw as u32 + Y_LABEL_AREA + 2 * MARGIN + legend,
+            (ph as u32 + X_LABEL_AREA + 2 * MARGIN + TITLE_H)
+                .max(TITLE_H + 26 * (plot.robots.len() as u32 + 4)),
+        );
+        Ok(TrajLayout { size, x, y, legend, step })
+    }
+}
+
+/// Drops points closer than `min_step` (metres) to the last kept one and splits at non-finite points;
+/// the last point of every run is always kept.
+fn decimate(path: &[[f64; 2]], min_step: f64) -> Vec<Vec<(f64, f64)>> {
+    let mut runs = Vec::new();
+    let mut run: Vec<(f64, f64)> = Vec::new();
+    let mut pending: Option<(f64, f64)> = None;
+    let min2 = min_step * min_step;
+    for p in path {
+        if !(p[0].is_finite() && p[1].is_finite()) {
+            if let Some(q) = pending.take() {
+                run.push(q);
+            }
+            if !run.is_empty() {
+                runs.push(std::mem::take(&mut run));
+            }
+            continue;
+        }
+        let q = (p[0], p[1]);
+        match run.last() {
+            Some(&(lx, ly)) if (q.0 - lx).powi(2) + (q.1 - ly).powi(2) < min2 => pending = Some(q),
+            _ => {
+                run.push(q);
+                pending = None;
+            }
+        }
+    }
+    if let Some(q) = pending {
+        run.push(q);
+    }
+    if !run.is_empty() {
+        runs.push(run);
+    }
+    runs
+}
+
+fn draw_trajectory<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    plot: &TrajectoryPlot,
+    layout: &TrajLayout,
+) -> Result<(), PlotError> {
+    let body = titled(root, plot.title)?;
+    let (w, _) = body.dim_in_pixel();
+    let (chart_area, legend_area) = body.split_horizontally(w - layout.legend);
+
+    let (x, y) = (layout.x, layout.y);
+    let mut chart = ChartBuilder::on(&chart_area)
+        .margin(MARGIN)
+        .x_label_area_size(X_LABEL_AREA)
+        .y_label_area_size(Y_LABEL_AREA)
+        .build_cartesian_2d(TickAxis::new(x, layout.step), TickAxis::new(y, layout.step))
+        .map_err(draw_err)?;
+    let fmt = tick_formatter(layout.step);
+    chart
+        .configure_mesh()
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .x_label_formatter(&fmt)
+        .y_label_formatter(&fmt)
+        .bold_line_style(GRID_COLOR.stroke_width(1))
+        .light_line_style(TRANSPARENT)
+        .axis_style(INK.stroke_width(1))
+        .label_style(font(LABEL_FONT))
+        .axis_desc_style(font(DESC_FONT))
+        .draw()
+        .map_err(draw_err)?;
+
+    let (plot_w, _) = chart.plotting_area().dim_in_pixel();
+    let px_per_m = plot_w as f64 / x.len();
+
+    for (wall, closed) in plot.walls {
+        let mut pts: Vec<[f64; 2]> = wall.clone();
+        if *closed && pts.len() > 2 {
+            pts.push(pts[0]);
+        }
+        for run in decimate(&pts, 0.0) {
+            chart
+                .draw_series(std::iter::once(PathElement::new(run, WALL_COLOR.stroke_width(4))))
+                .map_err(draw_err)?;
+        }
+    }
+
+    let min_step = DECIMATE_M.max(0.5 / px_per_m);
+    for r in plot.robots {
+        let c = r.color.plotters();
+        let runs = decimate(r.path, min_step);
+        chart
+            .draw_series(runs.into_iter().map(|run| PathElement::new(run, c.stroke_width(2))))
+            .map_err(draw_err)?;
+    }
+
+    for r in plot.robots {
+        let c = r.color.plotters();
+        let radius = if r.radius_m.is_finite() { r.radius_m.max(0.0) } else { 0.0 };
+        let r_px = (radius * px_per_m).max(MIN_BODY_PX);
+        let tick = |pose: [f64; 3], from: f64, to: f64| {
+            let (s, co) = pose[2].sin_cos();
+            let a = (co * from).round() as i32;
+            let b = (-s * from).round() as i32;
+            let e = (co * to).round() as i32;
+            let f = (-s * to).round() as i32;
+            vec![(a, b), (e, f)]
+        };
+        let finite = |p: [f64; 3]| p.iter().all(|v| v.is_finite());
+        if finite(r.start) {
+            let at = (r.start[0], r.start[1]);
+            chart
+                .draw_series(std::iter::once(
+                    EmptyElement::at(at)
+                        + Circle::new((0, 0), r_px.round() as i32, WHITE.mix(0.6).filled())
+                        + Circle::new((0, 0), r_px.round() as i32, c.stroke_width(2))
+                        + PathElement::new(tick(r.start, 0.0, r_px * 1.6), c.stroke_width(2)),
+                ))
+                .map_err(draw_err)?;
+        }
+        if finite(r.end) {
+            let at = (r.end[0], r.end[1]);
+            chart
+                .draw_series(std::iter::once(
+                    EmptyElement::at(at)
+                        + Circle::new((0, 0), r_px.round() as i32, c.filled())
+                        + PathElement::new(tick(r.end, 0.0, r_px), WHITE.stroke_width(2))
+                        + PathElement::new(tick(r.end, r_px, r_px * 1.6), c.stroke_width(2)),
+                ))
+                .map_err(draw_err)?;
+        }
+    }
+
+    let mut entries: Vec<(LegendKey, &str)> =
+        plot.robots.iter().map(|r| (LegendKey::Robot(r.color.plotters()), r.name)).collect();
+    if !plot.walls.is_empty() {
+        entries.push((LegendKey::Wall, "wall"));
+    }
+    if !plot.robots.is_empty() {
+        entries.push((LegendKey::Start, "start"));
+        entries.push((LegendKey::End, "end"));
+    }
+    draw_legend(&legend_area, MARGIN as i32, &entries)
+}
+
+// ---------------------------------------------------------------------------------------------------
+// x–y chart
+
+fn draw_xy<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    plot: &XyPlot,
+    legend: u32,
+) -> Result<(), PlotError> {
+    let body = titled(root, plot.title)?;
+    let (w, _) = body.dim_in_pixel();
+    let (chart_area, legend_area) = body.split_horizontally(w - legend);
+
+    let (mut xs, mut ys) = (Span::EMPTY, Span::EMPTY);
+    for s in plot.series {
+        for &(x, c, lo, hi) in s.points {
+            if x.is_finite() && c.is_finite() {
+                xs.add(x);
+                ys.add(c);
+                ys.add(lo);
+                ys.add(hi);
+            }
+        }
+    }
+    let xs = xs.padded(0.04, 1.0);
+    let ys = ys.padded(0.08, 1.0);
+    let (xstep, ystep) = (nice_step(xs.len(), 8.0), nice_step(ys.len(), 6.0));
+
+    let mut chart = ChartBuilder::on(&chart_area)
+        .margin(MARGIN)
+        .x_label_area_size(X_LABEL_AREA)
+        .y_label_area_size(Y_LABEL_AREA)
+        .build_cartesian_2d(TickAxis::new(xs, xstep), TickAxis::new(ys, ystep))
+        .map_err(draw_err)?;
+    let (xfmt, yfmt) = (tick_formatter(xstep), tick_formatter(ystep));
+    chart
+        .configure_mesh()
+        .x_desc(plot.x_label)
+        .y_desc(plot.y_label)
+        .x_label_formatter(&xfmt)
+        .y_label_formatter(&yfmt)
+        .bold_line_style(GRID_COLOR.stroke_width(1))
+        .light_line_style(TRANSPARENT)
+        .axis_style(INK.stroke_width(1))
+        .label_style(font(LABEL_FONT))
+        .axis_desc_style(font(DESC_FONT))
+        .draw()
+        .map_err(draw_err)?;
+
+    let (plot_w, _) = chart.plotting_area().dim_in_pixel();
+    let x_per_px = xs.len() / plot_w.max(1) as f64;
+    for s in plot.series {
+        let c = s.color.plotters();
+        // Error bars first, so that lines and markers stay on top.
+        for &(x, mid, lo, hi) in s.points {
+            if x.is_finite() && mid.is_finite() && lo.is_finite() && hi.is_finite() {
+                chart.draw_series(error_bar(x, lo, hi, c, 5.0 * x_per_px)).map_err(draw_err)?;
+            }
+        }
+        let mut runs: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+        for &(x, mid, _, _) in s.points {
+            if x.is_finite() && mid.is_finite() {
+                runs.last_mut().expect("never empty").push((x, mid));
+            } else if !runs.last().expect("never empty").is_empty() {
+                runs.push(Vec::new());
+            }
+        }
+        chart
+            .draw_series(
+                runs.iter().filter(|r| r.len() > 1).map(|r| PathElement::new(r.clone(), c.stroke_width(2))),
+            )
+            .map_err(draw_err)?;
+        chart.draw_series(runs.iter().flatten().map(|&p| Circle::new(p, 4, c.filled()))).map_err(draw_err)?;
+    }
+
+    let entries: Vec<(LegendKey, &str)> =
+        plot.series.iter().map(|s| (LegendKey::Line(s.color.plotters()), s.label)).collect();
+    draw_legend(&legend_area, MARGIN as i32, &entries)
+}
+
+/// A vertical error bar from `lo` to `hi` at `x`, with caps `cap` x-units to each side.
+fn error_bar(x: f64, lo: f64, hi: f64, c: RGBColor, cap: f64) -> [PathElement<(f64, f64)>; 3] {
+    let (lo, hi) = (lo.min(hi), lo.max(hi));
+    let style = c.stroke_width(1);
+    [
+        PathElement::new(vec![(x, lo), (x, hi)], style),
+        PathElement::new(vec![(x - cap, lo), (x + cap, lo)], style),
+        PathElement::new(vec![(x - cap, hi), (x + cap, hi)], style),
+    ]
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Bar chart
+
+fn draw_bars<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    plot: &BarPlot,
+    legend: u32,
+) -> Result<(), PlotError> {
+    let body = titled(root, plot.title)?;
+    let (w, _) = body.dim_in_pixel();
+    let (chart_area, legend_area) = body.split_horizontally(w - legend);
+
+    let n_cat = plot.categories.len().max(1);
+    let category = |v: f64| -> Option<usize> {
+        let i = v.round();
+        (v.is_finite() && (v - i).abs() < 1e-9 && i >= 0.0 && (i as usize) < plot.categories.len())
+            .then_some(i as usize)
+    };
+    let mut ys = Span::EMPTY;
+    ys.add(0.0);
+    for s in plot.series {
+        for &(i, v, lo, hi) in s.points {
+            if category(i).is_some() && v.is_finite() {
+                ys.add(v);
+                ys.add(lo);
+                ys.add(hi);
+            }
+        }
+    }
+    // Bars grow from zero: pad only away from it.
+    let ys = if ys.len() < 1e-12 {
+        Span { lo: 0.0, hi: 1.0 }
+    } else {
+        let pad = ys.len() * 0.08;
+        Span {
+            lo: if ys.lo < 0.0 { ys.lo - pad } else { 0.0 },
+            hi: if ys.hi > 0.0 { ys.hi + pad } else { 0.0 },
+        }
+    };
+    let ystep = nice_step(ys.len(), 6.0);
+
+    let xs = Span { lo: 0.0, hi: n_cat as f64 };
+    let centres: Vec<f64> = (0..plot.categories.len()).map(|i| i as f64 + 0.5).collect();
+    let mut chart = ChartBuilder::on(&chart_area)
+        .margin(MARGIN)
+        .x_label_area_size(BAR_X_LABEL_AREA)
+        .y_label_area_size(Y_LABEL_AREA)
+        .build_cartesian_2d(TickAxis { span: xs, ticks: centres }, TickAxis::new(ys, ystep))
+        .map_err(draw_err)?;
+    let xfmt =
+        |v: &f64| plot.categories.get(v.floor().max(0.0) as usize).map(|s| s.to_string()).unwrap_or_default();
+    let yfmt = tick_formatter(ystep);
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .y_desc(plot.y_label)
+        .x_label_formatter(&xfmt)
+        .y_label_formatter(&yfmt)
+        .bold_line_style(GRID_COLOR.stroke_width(1))
+        .light_line_style(TRANSPARENT)
+        .axis_style(INK.stroke_width(1))
+        .label_style(font(LABEL_FONT))
+        .axis_desc_style(font(DESC_FONT))
+        .draw()
+        .map_err(draw_err)?;
+
+    let n_series = plot.series.len().max(1) as f64;
+    let group = 0.8;
+    let bar_w = group / n_series;
+    for (k, s) in plot.series.iter().enumerate() {
+        let c = s.color.plotters();
+        for &(i, v, lo, hi) in s.points {
+            let (Some(i), true) = (category(i), v.is_finite()) else { continue };
+            let left = i as f64 + (1.0 - group) / 2.0 + k as f64 * bar_w;
+            let gap = bar_w * 0.08;
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(left + gap, 0.0), (left + bar_w - gap, v)],
+                    c.filled(),
+                )))
+                .map_err(draw_err)?;
+            if lo.is_finite() && hi.is_finite() {
+                chart
+                    .draw_series(error_bar(left + bar_w / 2.0, lo, hi, INK, bar_w * 0.2))
+                    .map_err(draw_err)?;
+            }
+        }
+    }
+    if ys.lo < 0.0 {
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(xs.lo, 0.0), (xs.hi, 0.0)],
+                INK.stroke_width(1),
+            )))
+            .map_err(draw_err)?;
+    }
+
+    let entries: Vec<(LegendKey, &str)> =
+        plot.series.iter().map(|s| (LegendKey::Bar(s.color.plotters()), s.label)).collect();
+    draw_legend(&legend_area, MARGIN as i32, &entries)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A fresh directory under the system temp dir, removed when dropped.
+    struct TempDir(PathBuf);
+
+    impl TempDir {
+        fn new(tag: &str) -> Self {
+            static N: AtomicU64 = AtomicU64::new(0);
+            let n = N.fetch_add(1, Ordering::Relaxed);
+            let dir = std::env::temp_dir().join(format!("wallfollow-plot-{tag}-{}-{n}", std::process::id()));
+            let _ = fs::remove_dir_all(&dir);
+            fs::create_dir_all(&dir).expect("create temp dir");
+            TempDir(dir)
+        }
+    }
+
+    impl Drop for TempDir {
+        fn drop(&mut self) {
+            if std::env::var_os("WALLFOLLOW_KEEP_PLOTS").is_none() {
+                let _ = fs::remove_dir_all(&self.0);
+            }
+        }
+    }
+
+    /// A wall polyline and whether it is closed, as in [`TrajectoryPlot::walls`].
+    type Wall = (Vec<[f64; 2]>, bool);
+
+    /// An L-shaped room (3 m × 2 m with a 1.5 m × 1 m corner cut away, plus a free-standing corner)
+    /// and two robots going most of the way round it, `n` path points each: the leader 10 cm from the
+    /// walls, the follower 20 cm from them and a little behind, both with a small wiggle.
+    fn l_room(n: usize) -> (Vec<Wall>, Vec<Vec<[f64; 2]>>) {
+        let room = vec![[0.0, 0.0], [3.0, 0.0], [3.0, 1.0], [1.5, 1.0], [1.5, 2.0], [0.0, 2.0]];
+        let pillar = vec![[0.6, 0.6], [0.9, 0.6], [0.9, 0.9]];
+        let along = |d: f64, lag: f64| -> Vec<[f64; 2]> {
+            let inner = [
+                [d, d],
+                [3.0 - d, d],
+                [3.0 - d, 1.0 - d],
+                [1.5 - d, 1.0 - d],
+                [1.5 - d, 2.0 - d],
+                [d, 2.0 - d],
+            ];
+            (0..n)
+                .map(|i| {
+                    let t = (i as f64 / n as f64) * (inner.len() as f64 - 0.6 - lag) + 0.3;
+                    let k = t.floor() as usize % inner.len();
+                    let f = t.fract();
+                    let (a, b) = (inner[k], inner[(k + 1) % inner.len()]);
+                    let wiggle = 0.01 * (t * 37.0).sin();
+                    [a[0] + (b[0] - a[0]) * f + wiggle, a[1] + (b[1] - a[1]) * f - wiggle]
+                })
+                .collect()
+        };
+        (vec![(room, true), (pillar, false)], vec![along(0.1, 0.0), along(0.2, 0.25)])
+    }
+
+    fn robots<'a>(paths: &'a [Vec<[f64; 2]>]) -> Vec<PlotRobot<'a>> {
+        let names = ["leader", "follower"];
+        paths
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let heading = |a: [f64; 2], b: [f64; 2]| (b[1] - a[1]).atan2(b[0] - a[0]);
+                let (a, b) = (p[0], p[p.len() - 1]);
+                PlotRobot {
+                    name: names[i],
+                    color: default_color(i),
+                    path: p,
+                    start: [a[0], a[1], heading(p[0], p[10])],
+                    end: [b[0], b[1], heading(p[p.len() - 11], b)],
+                    radius_m: 0.04,
+                }
+            })
+            .collect()
+    }
+
+    fn assert_svg(path: &Path, must_contain: &[&str]) -> String {
+        let text = fs::read_to_string(path).expect("svg written");
+        assert!(text.starts_with("<svg") || text.starts_with("<?xml"), "not an svg: {}", &text[..80]);
+        assert!(text.trim_end().ends_with("</svg>"));
+        for s in must_contain {
+            assert!(text.contains(s), "svg lacks {s:?}");
+        }
+        text
+    }
+
+    fn no_temp_files(dir: &Path) {
+        for e in fs::read_dir(dir).unwrap() {
+            let name = e.unwrap().file_name();
+            assert!(!name.to_string_lossy().contains(".tmp-"), "temporary file left: {name:?}");
+        }
+    }
+
+    #[test]
+    fn plot_trajectory_svg_and_png() {
+        let dir = TempDir::new("traj");
+        let (walls, paths) = l_room(4000);
+        let robots = robots(&paths);
+        let plot = TrajectoryPlot { title: "Two robots in an L-shaped room", walls: &walls, robots: &robots };
+        let svg = dir.0.join("traj.svg");
+        let png = dir.0.join("traj.png");
+        trajectory_svg(&plot, &svg).unwrap();
+        trajectory_png(&plot, &png).unwrap();
+        let text = assert_svg(&svg, &["leader", "follower", "x (m)", "y (m)", "<polyline", "<circle"]);
+        assert!(text.contains("Two robots in an L-shaped room"));
+        let bytes = fs::read(&png).unwrap();
+        assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n"), "not a png");
+        // Written again over an existing file.
+        trajectory_svg(&plot, &svg).unwrap();
+        no_temp_files(&dir.0);
+    }
+
+    #[test]
+    fn plot_trajectory_has_equal_aspect() {
+        let (walls, paths) = l_room(100);
+        let robots = robots(&paths);
+        let plot = TrajectoryPlot { title: "t", walls: &walls, robots: &robots };
+        let l = TrajLayout::new(&plot).unwrap();
+        let pw = l.size.0 - Y_LABEL_AREA - 2 * MARGIN - l.legend;
+        let ph = l.size.1 - X_LABEL_AREA - 2 * MARGIN - TITLE_H;
+        let (sx, sy) = (pw as f64 / l.x.len(), ph as f64 / l.y.len());
+        assert!((sx / sy - 1.0).abs() < 1e-9, "{sx} px/m vs {sy} px/m");
+        assert!(l.x.lo < 0.0 && l.x.hi > 3.0 && l.y.lo < 0.0 && l.y.hi > 2.0);
+    }
+
+    #[test]
+    fn plot_long_path_svg_stays_small() {
+        // 120 s at 32 ms is 3750 steps; draw ten times that, with a wiggle below a millimetre.
+        let dir = TempDir::new("long");
+        let (walls, paths) = l_room(40_000);
+        let robots = robots(&paths);
+        let plot = TrajectoryPlot { title: "long run", walls: &walls, robots: &robots };
+        let svg = dir.0.join("long.svg");
+        trajectory_svg(&plot, &svg).unwrap();
+        let len = fs::metadata(&svg).unwrap().len();
+        assert!(len < 1_000_000, "svg of {len} bytes");
+    }
+
+    #[test]
+    fn plot_degenerate_inputs_still_render() {
+        let dir = TempDir::new("degenerate");
+        let empty = TrajectoryPlot { title: "", walls: &[], robots: &[] };
+        trajectory_svg(&empty, &dir.0.join("empty.svg")).unwrap();
+        let path = [[0.0, 0.0], [f64::NAN, 1.0], [1.0, 1.0]];
+        let robot = PlotRobot {
+            name: "odd",
+            color: Rgb(0, 0, 0),
+            path: &path,
+            start: [f64::NAN, 0.0, 0.0],
+            end: [1.0, 1.0, 1.0],
+            radius_m: f64::NAN,
+        };
+        let one = [robot];
+        let odd = TrajectoryPlot { title: "odd", walls: &[], robots: &one };
+        trajectory_png(&odd, &dir.0.join("odd.png")).unwrap();
+        let flat = [(vec![[0.0, 0.0], [5.0, 0.0]], false)];
+        trajectory_svg(&TrajectoryPlot { title: "flat", walls: &flat, robots: &[] }, &dir.0.join("flat.svg"))
+            .unwrap();
+        xy_svg(&XyPlot { title: "none", x_label: "x", y_label: "y", series: &[] }, &dir.0.join("xy.svg"))
+            .unwrap();
+        let pt = [(1.0, 2.0, f64::NAN, 3.0)];
+        let single = [Series { label: "one", color: Rgb(0, 0, 255), points: &pt }];
+        xy_svg(&XyPlot { title: "one", x_label: "x", y_label: "y", series: &single }, &dir.0.join("one.svg"))
+            .unwrap();
+        no_temp_files(&dir.0);
+    }
+
+    #[test]
+    fn plot_failure_leaves_nothing() {
+        let dir = TempDir::new("fail");
+        let plot = TrajectoryPlot { title: "t", walls: &[], robots: &[] };
+        let missing = dir.0.join("no-such-dir").join("x.svg");
+        let err = trajectory_svg(&plot, &missing).unwrap_err();
+        assert!(matches!(err, PlotError::Io { .. }), "{err}");
+        let err = trajectory_png(&plot, &missing.with_extension("png")).unwrap_err();
+        assert!(!err.to_string().is_empty());
+        assert!(!dir.0.join("no-such-dir").exists());
+        assert!(trajectory_svg(&plot, Path::new("/")).is_err());
+        no_temp_files(&dir.0);
+    }
+
+    #[test]
+    fn plot_xy_and_bars() {
+        let dir = TempDir::new("xy");
+        let a: Vec<_> = (0..8)
+            .map(|i| i as f64 * 0.05)
+            .map(|x| (x, 0.02 + x * x, 0.01 + x * x * 0.8, 0.03 + x * x * 1.3))
+            .collect();
+        let b: Vec<_> = (0..8)
+            .map(|i| i as f64 * 0.05)
+            .map(|x| (x, 0.05 + x * 0.3, 0.04 + x * 0.25, 0.07 + x * 0.4))
+            .collect();
+        let series = [
+            Series { label: "wall following", color: default_color(0), points: &a },
+            Series { label: "leader–follower", color: default_color(1), points: &b },
+        ];
+        let plot = XyPlot {
+            title: "Tracking error vs noise",
+            x_label: "noise σ (m)",
+            y_label: "error (m)",
+            series: &series,
+        };
+        let out = dir.0.join("xy.svg");
+        xy_svg(&plot, &out).unwrap();
+        assert_svg(&out, &["wall following", "leader", "noise", "error (m)", "<polyline", "<circle"]);
+        let png = dir.0.join("xy.png");
+        xy_png(&plot, &png).unwrap();
+        assert!(fs::read(&png).unwrap().starts_with(b"\x89PNG\r\n\x1a\n"));
+
+        let m1 = [(0.0, 0.8, 0.7, 0.9), (1.0, 0.6, 0.5, 0.75), (2.0, -0.2, -0.3, -0.1)];
+        let m2 = [(0.0, 0.5, 0.45, 0.55), (2.0, 0.3, 0.2, 0.4), (7.0, 1.0, 0.0, 2.0)];
+        let bars = [
+            Series { label: "ours", color: default_color(0), points: &m1 },
+            Series { label: "baseline", color: default_color(2), points: &m2 },
+        ];
+        let bar = BarPlot {
+            title: "Controllers",
+            y_label: "score",
+            categories: &["P", "PD", "fuzzy"],
+            series: &bars,
+        };
+        let out = dir.0.join("bar.svg");
+        bar_svg(&bar, &out).unwrap();
+        assert_svg(&out, &["ours", "baseline", "fuzzy", "<rect"]);
+        let png = dir.0.join("bar.png");
+        bar_png(&bar, &png).unwrap();
+        assert!(fs::read(&png).unwrap().starts_with(b"\x89PNG\r\n\x1a\n"));
+        no_temp_files(&dir.0);
+    }
+
+    #[test]
+    fn plot_colors() {
+        assert_eq!(parse_color("#FF8000"), Some(Rgb(255, 128, 0)));
+        assert_eq!(parse_color(" #00ff7f "), Some(Rgb(0, 255, 127)));
+        assert_eq!(parse_color("Red"), Some(Rgb(255, 0, 0)));
+        assert_eq!(parse_color("grey"), parse_color("gray"));
+        for name in ["green", "blue", "black", "orange", "purple", "brown", "cyan", "magenta"] {
+            assert!(parse_color(name).is_some(), "{name}");
+        }
+        for bad in ["", "#fff", "#12345g", "#1234567", "reddish", "#+12345"] {
+            assert_eq!(parse_color(bad), None, "{bad}");
+        }
+        let (r, g) = (default_color(0), default_color(1));
+        assert!(r.0 > r.1 && r.0 > r.2, "first robot red");
+        assert!(g.1 > g.0 && g.1 > g.2, "second robot green");
+        assert_eq!(default_color(10), default_color(0));
+    }
+
+    #[test]
+    fn plot_decimate_keeps_shape() {
+        let path: Vec<[f64; 2]> = (0..=1000).map(|i| [i as f64 * 1e-4, 0.0]).collect();
+        let runs = decimate(&path, 1e-3);
+        assert_eq!(runs.len(), 1);
+        assert_eq!(runs[0].first(), Some(&(0.0, 0.0)));
+        assert_eq!(runs[0].last(), Some(&(0.1, 0.0)));
+        assert!(runs[0].len() <= 102, "{}", runs[0].len());
+        let gap = [[0.0, 0.0], [1.0, 0.0], [f64::INFINITY, 0.0], [2.0, 0.0], [3.0, 0.0]];
+        assert_eq!(decimate(&gap, 1e-3).len(), 2);
+    }
+}

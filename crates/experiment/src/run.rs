@@ -1,0 +1,301 @@
+//! Running a scenario: the simulation loop with its post-step hooks (metrics,
+//! trajectory and detection logs streamed to disk), and the run's outputs.
+//!
+//! Outputs are staged in a hidden directory inside the output directory and moved
+//! into place only when the whole run succeeded, so a failed run writes nothing and
+//! never destroys the outputs of an earlier one.
+
+use crate::metrics::{Metrics, Role};
+use crate::plot::{self, PlotRobot, TrajectoryPlot};
+use crate::scenario::{ControllerSpec, Scenario};
+use serde_json::{Map, Value, json};
+use std::fs;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use wallfollow_sim::{BoxedController, Provenance, SimError, Simulation};
+
+/// Errors while running (not input errors: those are found before a run starts).
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The simulator refused the world.
+    #[error("{0}")]
+    Sim(#[from] SimError),
+    /// Writing an output failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// Drawing a plot failed.
+    #[error("plot: {0}")]
+    Plot(String),
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
+    move |source| RunError::Io { path: path.to_path_buf(), source }
+}
+
+/// What to produce besides the metrics.
+#[derive(Debug, Clone, Copy)]
+pub struct RunOptions {
+    /// Threads for sensing and control (results do not depend on it).
+    pub threads: usize,
+    /// Write trajectory.csv and detections.csv.
+    pub logs: bool,
+    /// Write trajectory.svg and trajectory.png.
+    pub plots: bool,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions { threads: 1, logs: true, plots: true }
+    }
+}
+
+/// The result of a run.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    /// summary.json's content.
+    pub summary: Value,
+    /// Robots' paths (world m), decimated to 1 mm, for plots.
+    pub paths: Vec<Vec<[f64; 2]>>,
+    /// Robots' final poses (x m, y m, theta rad).
+    pub final_poses: Vec<[f64; 3]>,
+    /// Steps simulated.
+    pub steps: u64,
+}
+
+impl RunResult {
+    /// A robot's metric, if present.
+    pub fn metric(&self, robot: &str, name: &str) -> Option<f64> {
+        self.summary.get("robots")?.get(robot)?.get(name)?.as_f64()
+    }
+}
+
+/// How each robot is measured.
+pub fn roles(s: &Scenario) -> Vec<Role> {
+    s.robots
+        .iter()
+        .map(|r| match &r.controller {
+            ControllerSpec::WallFollow(p) => Role::WallFollower { distance_m: p.distance_m },
+            ControllerSpec::Track(p) => {
+                Role::Follower { target: p.target as usize, distance_m: p.distance_m }
+            }
+            _ => Role::Other,
+        })
+        .collect()
+}
+
+/// Number of steps the scenario runs.
+pub fn step_count(s: &Scenario) -> u64 {
+    (s.duration_s / s.world.dt_s).round().max(1.0) as u64
+}
+
+/// Builds the simulation of a scenario.
+pub fn build(s: &Scenario) -> Result<Simulation, SimError> {
+    let controllers: Vec<BoxedController> = s.robots.iter().map(|r| r.controller.build()).collect();
+    Simulation::new(&s.world, controllers)
+}
+
+/// The logs streamed during a run.
+struct Logs {
+    traj: BufWriter<fs::File>,
+    det: BufWriter<fs::File>,
+    traj_path: PathBuf,
+    det_path: PathBuf,
+}
+
+impl Logs {
+    fn create(dir: &Path) -> Result<Self, RunError> {
+        let traj_path = dir.join("trajectory.csv");
+        let det_path = dir.join("detections.csv");
+        let mut traj = BufWriter::new(fs::File::create(&traj_path).map_err(io_err(&traj_path))?);
+        let mut det = BufWriter::new(fs::File::create(&det_path).map_err(io_err(&det_path))?);
+        writeln!(
+            traj,
+            "t,robot,x,y,theta,mode,left_rad_s,right_rad_s,clearance_m,contacts,ir_max,steered_sender,steered_provenance"
+        )
+        .map_err(io_err(&traj_path))?;
+        writeln!(
+            det,
+            "t,robot,index,sender,bearing_rad,range_m,provenance,surface,true_bearing_rad,path_m,steered"
+        )
+        .map_err(io_err(&det_path))?;
+        Ok(Logs { traj, det, traj_path, det_path })
+    }
+
+    fn write_state(&mut self, sim: &Simulation, names: &[String], t: f64) -> Result<(), RunError> {
+        for (i, st) in sim.states().iter().enumerate() {
+            let dets = sim.detections(i);
+            let steered = st.decision.steered_to.and_then(|k| dets.get(k));
+            let (sender, prov) = match steered {
+                Some(d) => (
+                    names.get(d.reading.sender as usize).map_or("?", |s| s.as_str()),
+                    provenance_name(&d.provenance),
+                ),
+                None => ("", ""),
+            };
+            let ir_max = st.ir_raw.iter().copied().max().unwrap_or(0);
+            writeln!(
+                self.traj,
+                "{t:.3},{},{:.6},{:.6},{:.6},{},{:.4},{:.4},{:.6},{},{ir_max},{sender},{prov}",
+                names[i],
+                st.pose.x,
+                st.pose.y,
+                st.pose.theta,
+                st.decision.mode.as_str(),
+                st.wheels.left_rad_s,
+                st.wheels.right_rad_s,
+                st.clearance_m,
+                st.contacts,
+            )
+            .map_err(io_err(&self.traj_path))?;
+            for (k, d) in dets.iter().enumerate() {
+                let sender = names.get(d.reading.sender as usize).map_or("?", |s| s.as_str());
+                let surface = match d.provenance {
+                    Provenance::Direct => String::new(),
+                    Provenance::Wall(id) | Provenance::Corner(id) => {
+                        format!("wall{}.segment{}", id.wall, id.segment)
+                    }
+                    Provenance::Body(j) => names.get(j as usize).cloned().unwrap_or_default(),
+                };
+                writeln!(
+                    self.det,
+                    "{t:.3},{},{k},{sender},{:.6},{:.6},{},{surface},{:.6},{:.6},{}",
+                    names[i],
+                    d.reading.bearing_rad,
+                    d.reading.range_m,
+                    provenance_name(&d.provenance),
+                    d.true_bearing_rad,
+                    d.path_m,
+                    u8::from(st.decision.steered_to == Some(k)),
+                )
+                .map_err(io_err(&self.det_path))?;
+            }
+        }
+        Ok(())
+    }
+
+    fn finish(mut self) -> Result<(), RunError> {
+        self.traj.flush().map_err(io_err(&self.traj_path))?;
+        self.det.flush().map_err(io_err(&self.det_path))?;
+        Ok(())
+    }
+}
+
+/// Stable name of a provenance kind in logs.
+pub fn provenance_name(p: &Provenance) -> &'static str {
+    match p {
+        Provenance::Direct => "direct",
+        Provenance::Wall(_) => "wall",
+        Provenance::Corner(_) => "corner",
+        Provenance::Body(_) => "body",
+    }
+}
+
+/// Runs a scenario in memory (no files): metrics and paths.
+pub fn simulate(s: &Scenario, threads: usize) -> Result<RunResult, RunError> {
+    run_inner(s, threads, None)
+}
+
+fn run_inner(s: &Scenario, threads: usize, mut logs: Option<&mut Logs>) -> Result<RunResult, RunError> {
+    let mut sim = build(s)?;
+    sim.set_threads(threads);
+    let roles = roles(s);
+    let mut metrics = Metrics::new(&s.world, &roles);
+    let names: Vec<String> = s.robots.iter().map(|r| r.name.clone()).collect();
+    let mut paths: Vec<Vec<[f64; 2]>> = s.world.robots.iter().map(|r| vec![[r.pose.x, r.pose.y]]).collect();
+    let steps = step_count(s);
+    for _ in 0..steps {
+        sim.step();
+        metrics.observe(&sim);
+        for (path, st) in paths.iter_mut().zip(sim.states()) {
+            let last = path[path.len() - 1];
+            if (last[0] - st.pose.x).hypot(last[1] - st.pose.y) >= 1e-3 {
+                path.push([st.pose.x, st.pose.y]);
+            }
+        }
+        if let Some(l) = logs.as_deref_mut() {
+            l.write_state(&sim, &names, sim.time_s())?;
+        }
+    }
+    let mut robots = metrics.finish(&sim);
+    for r in &s.robots {
+        if let Some(Value::Object(m)) = robots.get_mut(&r.name) {
+            m.insert("controller".into(), json!(r.controller.kind()));
+        }
+    }
+    let mut summary = Map::new();
+    summary.insert("scenario".into(), json!(s.name));
+    summary.insert("seed".into(), json!(s.world.seed));
+    summary.insert("duration_s".into(), json!(s.duration_s));
+    summary.insert("dt_s".into(), json!(s.world.dt_s));
+    summary.insert("steps".into(), json!(steps));
+    summary.insert("robots".into(), Value::Object(robots));
+    let final_poses = sim.states().iter().map(|st| [st.pose.x, st.pose.y, st.pose.theta]).collect();
+    Ok(RunResult { summary: Value::Object(summary), paths, final_poses, steps })
+}
+
+/// The trajectory plot of a run.
+pub fn trajectory_plot<'a>(s: &'a Scenario, result: &'a RunResult) -> Vec<PlotRobot<'a>> {
+    s.world
+        .robots
+        .iter()
+        .enumerate()
+        .map(|(i, r)| PlotRobot {
+            name: &s.robots[i].name,
+            color: s.robots[i].color.map_or_else(|| plot::default_color(i), |c| plot::Rgb(c[0], c[1], c[2])),
+            path: &result.paths[i],
+            start: [r.pose.x, r.pose.y, r.pose.theta],
+            end: result.final_poses[i],
+            radius_m: r.body.radius_m,
+        })
+        .collect()
+}
+
+/// Runs a scenario and writes DIR/summary.json, DIR/trajectory.csv,
+/// DIR/detections.csv, DIR/trajectory.svg and DIR/trajectory.png.
+pub fn run_to_dir(s: &Scenario, out: &Path, opts: RunOptions) -> Result<RunResult, RunError> {
+    fs::create_dir_all(out).map_err(io_err(out))?;
+    let stage = out.join(format!(".wallfollow-staging-{}", std::process::id()));
+    let _ = fs::remove_dir_all(&stage);
+    fs::create_dir_all(&stage).map_err(io_err(&stage))?;
+    let result = (|| {
+        let mut logs = if opts.logs { Some(Logs::create(&stage)?) } else { None };
+        let result = run_inner(s, opts.threads, logs.as_mut())?;
+        if let Some(l) = logs {
+            l.finish()?;
+        }
+        let summary_path = stage.join("summary.json");
+        let mut text =
+            serde_json::to_string_pretty(&result.summary).map_err(|e| RunError::Plot(e.to_string()))?;
+        text.push('\n');
+        fs::write(&summary_path, text).map_err(io_err(&summary_path))?;
+        if opts.plots {
+            let robots = trajectory_plot(s, &result);
+            let walls: Vec<(Vec<[f64; 2]>, bool)> = s
+                .world
+                .walls
+                .iter()
+                .map(|w| (w.points.iter().map(|p| [p.x, p.y]).collect(), w.closed))
+                .collect();
+            let title = format!("{} (seed {})", s.name, s.world.seed);
+            let tp = TrajectoryPlot { title: &title, walls: &walls, robots: &robots };
+            plot::trajectory_svg(&tp, &stage.join("trajectory.svg"))
+                .map_err(|e| RunError::Plot(e.to_string()))?;
+            plot::trajectory_png(&tp, &stage.join("trajectory.png"))
+                .map_err(|e| RunError::Plot(e.to_string()))?;
+        }
+        // move into place
+        for entry in fs::read_dir(&stage).map_err(io_err(&stage))? {
+            let entry = entry.map_err(io_err(&stage))?;
+            let to = out.join(entry.file_name());
+            fs::rename(entry.path(), &to).map_err(io_err(&to))?;
+        }
+        Ok(result)
+    })();
+    let _ = fs::remove_dir_all(&stage);
+    result
+}

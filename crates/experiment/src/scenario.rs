@@ -1,0 +1,269 @@
+//! Scenario files: parse a TOML scenario, apply `--set` overrides, validate it, and
+//! turn it into the simulator's [`WorldSpec`] plus one controller per robot.
+//!
+//! # Format
+//! ```toml
+//! name = "paper-fig4"                 # required
+//! description = "..."                 # optional
+//! [experiment]
+//! duration_s = 120.0                  # required, > 0
+//! seed = 7                            # required, integer >= 0
+//! dt_s = 0.032                        # optional (0.032), > 0, <= duration_s
+//! [[arena.walls]]                     # at least one wall
+//! points = [[0.0, 0.0], [1.2, 0.0], [1.2, 0.9], [0.0, 0.9]]   # m, >= 2 points
+//! closed = true                       # default false; closed needs >= 3 points
+//! [[robots]]                          # at least one robot; names unique
+//! name = "leader"
+//! pose = [0.30, 0.075, 0.0]           # x m, y m, heading rad
+//! controller = "wall_follow"          # "wall_follow" | "track" | "braitenberg"
+//! motor_gain = [1.0, 1.0]             # optional (left, right), > 0
+//! color = "red"                       # optional: a colour name or "#rrggbb"
+//! [robots.body]                       # optional: radius_m, wheel_radius_m, axle_m, max_wheel_rad_s
+//! [robots.wall_follow]                # only for controller = "wall_follow"
+//! side = "right"                      # "left" | "right"
+//! distance_m = 0.05                   # R, > 0
+//! # forward_rad_s, kp_phi, kd_phi, kp_r, kd_r, search_turn_rad_s, lost_hold_s
+//! [robots.track]                      # required for controller = "track"
+//! target = "leader"                   # required
+//! distance_m = 0.10                   # D, > 0
+//! ir_threshold = 150                  # integer in 0..=4095
+//! mirror_filter = "farther"           # "none" | "farther"
+//! # kp_phi, kd_phi, kp_d, kd_d, avoid_forward_rad_s, avoid_turn_rad_s, search_turn_rad_s,
+//! # lost_hold_s
+//! [robots.braitenberg]                # only for controller = "braitenberg": bias, max_speed_m_s
+//! [sensors.ir]
+//! noise_scale = 1.0                   # >= 0
+//! [media.rab]
+//! enabled = true
+//! reflections = true                 # reflected copies of other robots' messages
+//! own_returns = true                  # a robot's own signal returned by walls (wall sensing)
+//! range_m = 0.8                       # > 0
+//! wall_reflectivity = 0.7             # in (0, 1]
+//! body_reflectivity = 0.7             # in [0, 1]
+//! bearing_noise_deg = 2.0             # >= 0
+//! range_noise = "inverse"             # "inverse" | "measured"
+//! range_noise_sigma = 0.1             # >= 0, used by "inverse"
+//! own_range_sigma = 0.03              # >= 0
+//! loss_probability = 0.0              # in [0, 1)
+//! max_messages = 0                    # integer >= 0, 0 = no cap
+//! ```
+//! Every table rejects unknown fields. Controller parameters that depend on the
+//! body (the wall follower's body radius and wheel limit, the follower's wheel
+//! limit, the Braitenberg wheel radius) are taken from the robot's `[robots.body]`.
+//! Defaults are those of [`WallFollowParams`], [`TrackParams`], [`BraitenbergParams`],
+//! [`wallfollow_sim::BodyParams`], [`wallfollow_sim::IrParams`] and
+//! [`wallfollow_sim::RabParams`].
+//!
+//! # Overrides
+//! `--set PATH=VALUE` ([`Override`]) sets a field before the file is deserialised
+//! and validated. `robots.<name>.…` addresses the robot called `<name>`; a number
+//! addresses an array element (`robots.leader.pose.2=1.57`). VALUE is a TOML value,
+//! or a bare string if it does not parse as one. Missing tables are created.
+//!
+//! # Errors
+//! Every [`ScenarioError`] displays as one line naming the file, the place (a line
+//! or the `--set` that caused it) and the dotted field, e.g.
+//! `scenarios/x.toml:12: robots.follower.track.target: unknown robot "leadr" (robots are: leader, follower)`.
+
+mod error;
+mod locate;
+mod overrides;
+mod raw;
+mod validate;
+
+#[cfg(test)]
+mod tests;
+
+use std::fmt;
+use std::path::Path;
+use std::str::FromStr;
+
+use wallfollow_control::{
+    Braitenberg, BraitenbergParams, Controller, Track, TrackParams, WallFollow, WallFollowParams,
+};
+use wallfollow_sim::WorldSpec;
+
+pub use error::{Location, ScenarioError};
+pub use overrides::apply_override;
+
+/// A validated scenario, ready to simulate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// Short name (`name` in the file), used in output file names.
+    pub name: String,
+    /// Free text (`description`).
+    pub description: Option<String>,
+    /// Simulated time, s (`experiment.duration_s`, e.g. 120).
+    pub duration_s: f64,
+    /// The world: walls, robots (file order; index = R&B id), sensors, medium,
+    /// time step and seed.
+    pub world: WorldSpec,
+    /// Per robot, in the same order as `world.robots`: name, colour and controller.
+    pub robots: Vec<RobotEntry>,
+}
+
+impl Scenario {
+    /// Index (= R&B id) of the robot called `name`.
+    pub fn robot_index(&self, name: &str) -> Option<usize> {
+        self.robots.iter().position(|r| r.name == name)
+    }
+}
+
+/// What the experiment layer needs about a robot beyond its [`wallfollow_sim::RobotSpec`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotEntry {
+    /// Unique name, as in the file.
+    pub name: String,
+    /// Plot colour (sRGB), if the file gives one.
+    pub color: Option<[u8; 3]>,
+    /// Controller and its parameters.
+    pub controller: ControllerSpec,
+}
+
+/// A robot's controller and its parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ControllerSpec {
+    /// The leader's wall follower, eq. (4)-(7).
+    WallFollow(WallFollowParams),
+    /// The follower, eq. (8)-(9); `target` is the index (R&B id) of the robot followed.
+    Track(TrackParams),
+    /// Braitenberg obstacle avoidance (benchmark workload).
+    Braitenberg(BraitenbergParams),
+}
+
+impl ControllerSpec {
+    /// A fresh controller (no derivative or search state).
+    pub fn build(&self) -> Box<dyn Controller + Send> {
+        match self {
+            ControllerSpec::WallFollow(p) => Box::new(WallFollow::new(*p)),
+            ControllerSpec::Track(p) => Box::new(Track::new(*p)),
+            ControllerSpec::Braitenberg(p) => Box::new(Braitenberg::new(*p)),
+        }
+    }
+
+    /// The `controller` name used in scenario files: `wall_follow`, `track` or `braitenberg`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            ControllerSpec::WallFollow(_) => "wall_follow",
+            ControllerSpec::Track(_) => "track",
+            ControllerSpec::Braitenberg(_) => "braitenberg",
+        }
+    }
+}
+
+/// A command-line override `PATH=VALUE` (`--set robots.leader.wall_follow.distance_m=0.06`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Override {
+    /// Dotted path; `robots.<name>.…` addresses a robot by name.
+    pub path: String,
+    /// The value as written: a TOML value, or a bare string.
+    pub value: String,
+}
+
+impl fmt::Display for Override {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}={}", self.path, self.value)
+    }
+}
+
+/// A `--set` argument that is not `PATH=VALUE`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("--set {text:?}: {reason} (expected PATH=VALUE, e.g. experiment.duration_s=30)")]
+pub struct ParseOverrideError {
+    /// The argument as given.
+    pub text: String,
+    /// What is wrong with it.
+    pub reason: String,
+}
+
+impl FromStr for Override {
+    type Err = ParseOverrideError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let err = |reason: String| ParseOverrideError { text: s.to_owned(), reason };
+        let (path, value) = s.split_once('=').ok_or_else(|| err("no `=`".to_owned()))?;
+        let path = path.trim();
+        if path.is_empty() {
+            return Err(err("empty path".to_owned()));
+        }
+        toml_edit::Key::parse(path)
+            .map_err(|e| err(format!("invalid path: {}", overrides::one_line(e.message()))))?;
+        Ok(Override { path: path.to_owned(), value: value.to_owned() })
+    }
+}
+
+/// Reads, overrides and validates the scenario file at `path`. `seed`, if given,
+/// replaces `experiment.seed`.
+///
+/// # Errors
+/// [`ScenarioError::Io`] if the file cannot be read, else as [`parse`].
+pub fn load(path: &Path, overrides: &[Override], seed: Option<u64>) -> Result<Scenario, ScenarioError> {
+    let text =
+        std::fs::read_to_string(path).map_err(|error| ScenarioError::Io { path: path.to_owned(), error })?;
+    parse(&text, &path.display().to_string(), overrides, seed)
+}
+
+/// Parses scenario `text`, applies `overrides` in order, validates, and builds the
+/// scenario. `origin` (the file name) starts every error message; `seed`, if given,
+/// replaces `experiment.seed`.
+///
+/// # Errors
+/// The first problem found, as one line: TOML syntax, an override that cannot be
+/// applied, an unknown field, a wrong type, or a value that is not allowed.
+pub fn parse(
+    text: &str,
+    origin: &str,
+    overrides: &[Override],
+    seed: Option<u64>,
+) -> Result<Scenario, ScenarioError> {
+    let syntax = |e: toml_edit::TomlError| {
+        let location = match e.span() {
+            Some(span) => {
+                let (line, column) = locate::line_column(text, span.start);
+                Location::Line { line, column: Some(column) }
+            }
+            None => Location::Unknown,
+        };
+        ScenarioError::Syntax {
+            origin: origin.to_owned(),
+            location,
+            message: overrides::one_line(e.message()),
+        }
+    };
+    let original = toml_edit::Document::parse(text).map_err(syntax)?;
+    let mut doc = text.parse::<toml_edit::DocumentMut>().map_err(syntax)?;
+
+    let mut applied = Vec::with_capacity(overrides.len());
+    for o in overrides {
+        let path =
+            overrides::apply(&mut doc, &o.path, &o.value).map_err(|message| ScenarioError::Override {
+                origin: origin.to_owned(),
+                text: o.to_string(),
+                path: o.path.clone(),
+                message,
+            })?;
+        applied.push(locate::Applied { path, text: o.to_string() });
+    }
+
+    let merged = doc.to_string();
+    let names = locate::robot_names(doc.as_table());
+    let ctx = locate::Context::new(origin, text, original.as_table(), &applied, names);
+    let raw: raw::RawScenario = toml::from_str(&merged).map_err(|e| deserialize_error(&ctx, &merged, &e))?;
+    validate::build(&ctx, raw, seed)
+}
+
+/// Turns a deserialiser error (a span into the overridden text) into an error on
+/// a field.
+fn deserialize_error(ctx: &locate::Context<'_>, merged: &str, e: &toml::de::Error) -> ScenarioError {
+    let mut path = match (e.span(), toml_edit::Document::parse(merged)) {
+        (Some(span), Ok(doc)) => locate::path_at(doc.as_table(), &span),
+        _ => locate::FieldPath::root(),
+    };
+    let mut message = overrides::one_line(e.message()).replace("expected f64", "expected a number");
+    let missing = message.strip_prefix("missing field `").and_then(|rest| rest.split_once('`'));
+    if let Some((field, _)) = missing {
+        path = path.k(field);
+        message = "required, but missing".to_owned();
+    }
+    ctx.error(&path, message)
+}

@@ -1,0 +1,618 @@
+//! From the file as written ([`RawScenario`]) to a validated [`Scenario`]: every
+//! semantic check, each with its own message.
+
+use wallfollow_control::{BraitenbergParams, MirrorFilter, RobotId, Side, TrackParams, WallFollowParams};
+use wallfollow_sim::{
+    BodyParams, IrParams, Pose, RabParams, RangeNoise, RobotSpec, Segment, Vec2, WallSpec, WorldSpec,
+};
+
+use super::locate::{Context, FieldPath};
+use super::raw::{RawBody, RawRab, RawRobot, RawScenario, RawTrack, RawWallFollow};
+use super::{ControllerSpec, RobotEntry, Scenario, ScenarioError};
+
+type Result<T> = std::result::Result<T, ScenarioError>;
+
+/// Control period used when `experiment.dt_s` is absent, s (Webots' e-puck default).
+pub(crate) const DEFAULT_DT_S: f64 = 0.032;
+
+/// Highest raw IR value (12-bit ADC).
+const IR_MAX: i64 = 4095;
+
+/// The controller names a file may use.
+const CONTROLLERS: [&str; 3] = ["wall_follow", "track", "braitenberg"];
+
+/// Colour names accepted for `color` (CSS values).
+pub(crate) const COLORS: [(&str, [u8; 3]); 18] = [
+    ("black", [0x00, 0x00, 0x00]),
+    ("white", [0xff, 0xff, 0xff]),
+    ("gray", [0x80, 0x80, 0x80]),
+    ("grey", [0x80, 0x80, 0x80]),
+    ("red", [0xff, 0x00, 0x00]),
+    ("green", [0x00, 0x80, 0x00]),
+    ("blue", [0x00, 0x00, 0xff]),
+    ("yellow", [0xff, 0xff, 0x00]),
+    ("orange", [0xff, 0xa5, 0x00]),
+    ("purple", [0x80, 0x00, 0x80]),
+    ("magenta", [0xff, 0x00, 0xff]),
+    ("cyan", [0x00, 0xff, 0xff]),
+    ("brown", [0xa5, 0x2a, 0x2a]),
+    ("pink", [0xff, 0xc0, 0xcb]),
+    ("olive", [0x80, 0x80, 0x00]),
+    ("teal", [0x00, 0x80, 0x80]),
+    ("navy", [0x00, 0x00, 0x80]),
+    ("maroon", [0x80, 0x00, 0x00]),
+];
+
+fn positive(ctx: &Context<'_>, path: &FieldPath, v: f64) -> Result<f64> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(ctx.error(path, format!("must be a finite number > 0, got {v}")))
+    }
+}
+
+fn non_negative(ctx: &Context<'_>, path: &FieldPath, v: f64) -> Result<f64> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(ctx.error(path, format!("must be a finite number >= 0, got {v}")))
+    }
+}
+
+fn finite(ctx: &Context<'_>, path: &FieldPath, v: f64) -> Result<f64> {
+    if v.is_finite() { Ok(v) } else { Err(ctx.error(path, format!("must be a finite number, got {v}"))) }
+}
+
+/// `v` checked by `check` if given, else `default`.
+fn opt(
+    ctx: &Context<'_>,
+    path: &FieldPath,
+    v: Option<f64>,
+    default: f64,
+    check: fn(&Context<'_>, &FieldPath, f64) -> Result<f64>,
+) -> Result<f64> {
+    match v {
+        Some(v) => check(ctx, path, v),
+        None => Ok(default),
+    }
+}
+
+/// An integer in `min..=max`; `what` describes the allowed values.
+fn integer(
+    ctx: &Context<'_>,
+    path: &FieldPath,
+    v: &toml::Value,
+    min: i64,
+    max: i64,
+    what: &str,
+) -> Result<i64> {
+    match v {
+        toml::Value::Integer(i) if (min..=max).contains(i) => Ok(*i),
+        toml::Value::Integer(i) => Err(ctx.error(path, format!("must be {what}, got {i}"))),
+        toml::Value::Float(f) => Err(ctx.error(path, format!("must be {what}, got {f} (not an integer)"))),
+        other => Err(ctx.error(path, format!("must be {what}, got a {}", other.type_str()))),
+    }
+}
+
+/// `name` if it is one of `allowed`, else an error listing them.
+fn one_of<'n>(
+    ctx: &Context<'_>,
+    path: &FieldPath,
+    what: &str,
+    name: &str,
+    allowed: &[&'n str],
+) -> Result<&'n str> {
+    match allowed.iter().find(|a| **a == name) {
+        Some(a) => Ok(a),
+        None => {
+            let list: Vec<String> = allowed.iter().map(|a| format!("\"{a}\"")).collect();
+            Err(ctx.error(path, format!("unknown {what} \"{name}\" (expected one of: {})", list.join(", "))))
+        }
+    }
+}
+
+fn parse_color(ctx: &Context<'_>, path: &FieldPath, s: &str) -> Result<[u8; 3]> {
+    let lower = s.trim().to_ascii_lowercase();
+    if let Some((_, rgb)) = COLORS.iter().find(|(n, _)| *n == lower) {
+        return Ok(*rgb);
+    }
+    let hex = lower.strip_prefix('#').filter(|h| h.len() == 6 && h.chars().all(|c| c.is_ascii_hexdigit()));
+    if let Some(hex) = hex {
+        let byte = |i: usize| u8::from_str_radix(&hex[i..i + 2], 16).unwrap_or(0);
+        return Ok([byte(0), byte(2), byte(4)]);
+    }
+    let names: Vec<&str> = COLORS.iter().map(|(n, _)| *n).collect();
+    Err(ctx.error(
+        path,
+        format!("unknown colour \"{s}\" (expected \"#rrggbb\" or one of: {})", names.join(", ")),
+    ))
+}
+
+fn fmt_point(p: &[f64]) -> String {
+    let parts: Vec<String> = p.iter().map(|v| v.to_string()).collect();
+    format!("[{}]", parts.join(", "))
+}
+
+/// Checks everything and builds the scenario. `seed`, if given, replaces
+/// `experiment.seed` (which must still be valid).
+pub(crate) fn build(ctx: &Context<'_>, raw: RawScenario, seed: Option<u64>) -> Result<Scenario> {
+    let root = FieldPath::root();
+    if raw.name.trim().is_empty() {
+        return Err(ctx.error(&root.k("name"), "must not be empty"));
+    }
+
+    // [experiment]
+    let ep = root.k("experiment");
+    let duration_s = positive(ctx, &ep.k("duration_s"), raw.experiment.duration_s)?;
+    let file_seed = integer(ctx, &ep.k("seed"), &raw.experiment.seed, 0, i64::MAX, "an integer >= 0")?;
+    let dt_s = match raw.experiment.dt_s {
+        Some(dt) => {
+            let dt = positive(ctx, &ep.k("dt_s"), dt)?;
+            if dt > duration_s {
+                return Err(ctx.error(
+                    &ep.k("dt_s"),
+                    format!("must not exceed experiment.duration_s ({duration_s} s), got {dt}"),
+                ));
+            }
+            dt
+        }
+        None if DEFAULT_DT_S > duration_s => {
+            return Err(ctx.error(
+                &ep.k("duration_s"),
+                format!(
+                    "must be at least one time step (dt_s = {DEFAULT_DT_S} s by default), got {duration_s}"
+                ),
+            ));
+        }
+        None => DEFAULT_DT_S,
+    };
+
+    // [[arena.walls]]
+    let wp = root.k("arena").k("walls");
+    let raw_walls = raw.arena.and_then(|a| a.walls).unwrap_or_default();
+    if raw_walls.is_empty() {
+        return Err(ctx.error(&wp, "the arena has no walls: add at least one [[arena.walls]] with points"));
+    }
+    let mut walls = Vec::with_capacity(raw_walls.len());
+    for (w, raw_wall) in raw_walls.iter().enumerate() {
+        let pp = wp.i(w).k("points");
+        let n = raw_wall.points.len();
+        if n < 2 {
+            return Err(ctx.error(&pp, format!("a wall needs at least 2 points, got {n}")));
+        }
+        if raw_wall.closed && n < 3 {
+            return Err(ctx.error(&pp, format!("a closed wall needs at least 3 points, got {n}")));
+        }
+        for (j, p) in raw_wall.points.iter().enumerate() {
+            if !p.iter().all(|v| v.is_finite()) {
+                return Err(ctx.error(&pp.i(j), format!("coordinates must be finite, got {}", fmt_point(p))));
+            }
+        }
+        let points = raw_wall.points.iter().map(|p| Vec2::new(p[0], p[1])).collect();
+        walls.push(WallSpec { points, closed: raw_wall.closed });
+    }
+
+    // [[robots]]
+    let rp = root.k("robots");
+    let raw_robots = raw.robots.unwrap_or_default();
+    if raw_robots.is_empty() {
+        return Err(ctx.error(&rp, "the scenario has no robots: add at least one [[robots]]"));
+    }
+    if raw_robots.len() > usize::from(RobotId::MAX) + 1 {
+        return Err(ctx.error(
+            &rp,
+            format!("at most {} robots, got {}", usize::from(RobotId::MAX) + 1, raw_robots.len()),
+        ));
+    }
+    let names: Vec<&str> = raw_robots.iter().map(|r| r.name.as_str()).collect();
+    for (i, name) in names.iter().enumerate() {
+        let np = rp.i(i).k("name");
+        if name.trim().is_empty() {
+            return Err(ctx.error(&np, "must not be empty"));
+        }
+        if let Some(j) = names[..i].iter().position(|m| m == name) {
+            return Err(ctx.error(
+                &np,
+                format!(
+                    "duplicate robot name \"{name}\" (robots[{j}] has it too, {})",
+                    ctx.describe(&rp.i(j).k("name"))
+                ),
+            ));
+        }
+    }
+    let mut specs = Vec::with_capacity(raw_robots.len());
+    let mut entries = Vec::with_capacity(raw_robots.len());
+    let mut targets: Vec<Option<usize>> = Vec::with_capacity(raw_robots.len());
+    for (i, r) in raw_robots.iter().enumerate() {
+        let (spec, entry, target) = robot(ctx, &rp.i(i), r, &names)?;
+        specs.push(spec);
+        entries.push(entry);
+        targets.push(target);
+    }
+    check_cycles(ctx, &rp, &names, &targets)?;
+    check_overlaps(ctx, &root, &walls, &specs)?;
+
+    // [sensors.ir]
+    let ir_raw = raw.sensors.ir.unwrap_or_default();
+    let mut ir = IrParams::default();
+    ir.noise_scale = opt(
+        ctx,
+        &root.k("sensors").k("ir").k("noise_scale"),
+        ir_raw.noise_scale,
+        ir.noise_scale,
+        non_negative,
+    )?;
+
+    // [media.rab]
+    let rab = rab(ctx, &root.k("media").k("rab"), &raw.media.rab.unwrap_or_default())?;
+
+    let seed = seed.unwrap_or(file_seed.unsigned_abs());
+    let world = WorldSpec { walls, robots: specs, dt_s, seed, ir, rab };
+    Ok(Scenario { name: raw.name, description: raw.description, duration_s, world, robots: entries })
+}
+
+fn body(ctx: &Context<'_>, bp: &FieldPath, raw: &RawBody) -> Result<BodyParams> {
+    let d = BodyParams::default();
+    Ok(BodyParams {
+        radius_m: opt(ctx, &bp.k("radius_m"), raw.radius_m, d.radius_m, positive)?,
+        wheel_radius_m: opt(ctx, &bp.k("wheel_radius_m"), raw.wheel_radius_m, d.wheel_radius_m, positive)?,
+        axle_m: opt(ctx, &bp.k("axle_m"), raw.axle_m, d.axle_m, positive)?,
+        max_wheel_rad_s: opt(
+            ctx,
+            &bp.k("max_wheel_rad_s"),
+            raw.max_wheel_rad_s,
+            d.max_wheel_rad_s,
+            positive,
+        )?,
+    })
+}
+
+/// One robot: its world spec, entry, and the index of its target if it is a follower.
+fn robot(
+    ctx: &Context<'_>,
+    p: &FieldPath,
+    r: &RawRobot,
+    names: &[&str],
+) -> Result<(RobotSpec, RobotEntry, Option<usize>)> {
+    if !r.pose.iter().all(|v| v.is_finite()) {
+        return Err(
+            ctx.error(&p.k("pose"), format!("must be finite [x, y, heading], got {}", fmt_point(&r.pose)))
+        );
+    }
+    let motor_gain = r.motor_gain.unwrap_or([1.0, 1.0]);
+    if !motor_gain.iter().all(|g| g.is_finite() && *g > 0.0) {
+        return Err(ctx.error(
+            &p.k("motor_gain"),
+            format!("both gains must be finite numbers > 0, got {}", fmt_point(&motor_gain)),
+        ));
+    }
+    let color = r.color.as_deref().map(|c| parse_color(ctx, &p.k("color"), c)).transpose()?;
+    let body = body(ctx, &p.k("body"), r.body.as_ref().unwrap_or(&RawBody::default()))?;
+
+    let kind = one_of(ctx, &p.k("controller"), "controller", &r.controller, &CONTROLLERS)?;
+    let tables = [
+        ("wall_follow", r.wall_follow.is_some()),
+        ("track", r.track.is_some()),
+        ("braitenberg", r.braitenberg.is_some()),
+    ];
+    for (table, present) in tables {
+        if present && table != kind {
+            return Err(ctx.error(
+                &p.k(table),
+                format!(
+                    "a [robots.{table}] table is only allowed with controller = \"{table}\" \
+                     (this robot's controller is \"{kind}\")"
+                ),
+            ));
+        }
+    }
+    let mut target = None;
+    let controller = match kind {
+        "wall_follow" => {
+            let default = RawWallFollow::default();
+            let raw = r.wall_follow.as_ref().unwrap_or(&default);
+            ControllerSpec::WallFollow(wall_follow(ctx, &p.k("wall_follow"), raw, &body)?)
+        }
+        "track" => {
+            let tp = p.k("track");
+            let Some(raw) = r.track.as_ref() else {
+                return Err(ctx.error(
+                    &tp,
+                    "controller = \"track\" needs a [robots.track] table with target = \"<robot name>\"",
+                ));
+            };
+            let (params, t) = track(ctx, &tp, raw, &body, p, names)?;
+            target = Some(t);
+            ControllerSpec::Track(params)
+        }
+        _ => {
+            let bp = p.k("braitenberg");
+            let d = BraitenbergParams::default();
+            let raw = r.braitenberg.as_ref();
+            ControllerSpec::Braitenberg(BraitenbergParams {
+                bias: opt(ctx, &bp.k("bias"), raw.and_then(|b| b.bias), d.bias, finite)?,
+                max_speed_m_s: opt(
+                    ctx,
+                    &bp.k("max_speed_m_s"),
+                    raw.and_then(|b| b.max_speed_m_s),
+                    d.max_speed_m_s,
+                    positive,
+                )?,
+                wheel_radius_m: body.wheel_radius_m,
+                ..d
+            })
+        }
+    };
+    let spec = RobotSpec {
+        name: r.name.clone(),
+        pose: Pose::new(r.pose[0], r.pose[1], r.pose[2]),
+        body,
+        motor_gain,
+    };
+    Ok((spec, RobotEntry { name: r.name.clone(), color, controller }, target))
+}
+
+fn wall_follow(
+    ctx: &Context<'_>,
+    p: &FieldPath,
+    raw: &RawWallFollow,
+    body: &BodyParams,
+) -> Result<WallFollowParams> {
+    let d = WallFollowParams::default();
+    let side = match raw.side.as_deref() {
+        None => d.side,
+        Some(s) => match one_of(ctx, &p.k("side"), "side", s, &["left", "right"])? {
+            "left" => Side::Left,
+            _ => Side::Right,
+        },
+    };
+    Ok(WallFollowParams {
+        side,
+        distance_m: opt(ctx, &p.k("distance_m"), raw.distance_m, d.distance_m, positive)?,
+        body_radius_m: body.radius_m,
+        forward_rad_s: opt(ctx, &p.k("forward_rad_s"), raw.forward_rad_s, d.forward_rad_s, finite)?,
+        kp_phi: opt(ctx, &p.k("kp_phi"), raw.kp_phi, d.kp_phi, finite)?,
+        kd_phi: opt(ctx, &p.k("kd_phi"), raw.kd_phi, d.kd_phi, finite)?,
+        kp_r: opt(ctx, &p.k("kp_r"), raw.kp_r, d.kp_r, finite)?,
+        kd_r: opt(ctx, &p.k("kd_r"), raw.kd_r, d.kd_r, finite)?,
+        max_wheel_rad_s: body.max_wheel_rad_s,
+        search_turn_rad_s: opt(
+            ctx,
+            &p.k("search_turn_rad_s"),
+            raw.search_turn_rad_s,
+            d.search_turn_rad_s,
+            finite,
+        )?,
+        lost_hold_s: opt(ctx, &p.k("lost_hold_s"), raw.lost_hold_s, d.lost_hold_s, non_negative)?,
+        ..d
+    })
+}
+
+/// The follower's parameters and the index of its target.
+fn track(
+    ctx: &Context<'_>,
+    p: &FieldPath,
+    raw: &RawTrack,
+    body: &BodyParams,
+    robot: &FieldPath,
+    names: &[&str],
+) -> Result<(TrackParams, usize)> {
+    let d = TrackParams::default();
+    let tp = p.k("target");
+    let Some(target_name) = raw.target.as_deref() else {
+        return Err(ctx.error(&tp, "required, but missing: the name of the robot to follow"));
+    };
+    let Some(target) = names.iter().position(|n| *n == target_name) else {
+        return Err(
+            ctx.error(&tp, format!("unknown robot \"{target_name}\" (robots are: {})", names.join(", ")))
+        );
+    };
+    if Some(target) == robot_index(robot) {
+        return Err(ctx.error(&tp, format!("robot \"{target_name}\" cannot follow itself")));
+    }
+    let ir_threshold = match &raw.ir_threshold {
+        None => d.ir_threshold,
+        Some(v) => {
+            let what = format!("an integer in 0..={IR_MAX} (the IR sensors' raw range)");
+            let t = integer(ctx, &p.k("ir_threshold"), v, 0, IR_MAX, &what)?;
+            u16::try_from(t).unwrap_or(d.ir_threshold)
+        }
+    };
+    let mirror_filter = match raw.mirror_filter.as_deref() {
+        None => d.mirror_filter,
+        Some(s) => match one_of(ctx, &p.k("mirror_filter"), "mirror filter", s, &["none", "farther"])? {
+            "none" => MirrorFilter::None,
+            _ => MirrorFilter::Farther,
+        },
+    };
+    let params = TrackParams {
+        target: RobotId::try_from(target).unwrap_or(RobotId::MAX),
+        distance_m: opt(ctx, &p.k("distance_m"), raw.distance_m, d.distance_m, positive)?,
+        ir_threshold,
+        mirror_filter,
+        kp_phi: opt(ctx, &p.k("kp_phi"), raw.kp_phi, d.kp_phi, finite)?,
+        kd_phi: opt(ctx, &p.k("kd_phi"), raw.kd_phi, d.kd_phi, finite)?,
+        kp_d: opt(ctx, &p.k("kp_d"), raw.kp_d, d.kp_d, finite)?,
+        kd_d: opt(ctx, &p.k("kd_d"), raw.kd_d, d.kd_d, finite)?,
+        max_wheel_rad_s: body.max_wheel_rad_s,
+        avoid_forward_rad_s: opt(
+            ctx,
+            &p.k("avoid_forward_rad_s"),
+            raw.avoid_forward_rad_s,
+            d.avoid_forward_rad_s,
+            finite,
+        )?,
+        avoid_turn_rad_s: opt(
+            ctx,
+            &p.k("avoid_turn_rad_s"),
+            raw.avoid_turn_rad_s,
+            d.avoid_turn_rad_s,
+            finite,
+        )?,
+        search_turn_rad_s: opt(
+            ctx,
+            &p.k("search_turn_rad_s"),
+            raw.search_turn_rad_s,
+            d.search_turn_rad_s,
+            finite,
+        )?,
+        lost_hold_s: opt(ctx, &p.k("lost_hold_s"), raw.lost_hold_s, d.lost_hold_s, non_negative)?,
+    };
+    Ok((params, target))
+}
+
+fn robot_index(p: &FieldPath) -> Option<usize> {
+    match p.0.last() {
+        Some(super::locate::Seg::Index(i)) => Some(*i),
+        _ => None,
+    }
+}
+
+/// Every chain of followers must end at a robot that is not a follower.
+fn check_cycles(ctx: &Context<'_>, rp: &FieldPath, names: &[&str], targets: &[Option<usize>]) -> Result<()> {
+    for (i, first) in targets.iter().enumerate() {
+        let Some(mut j) = *first else { continue };
+        let mut chain = vec![i];
+        while let Some(next) = targets.get(j).copied().flatten() {
+            if let Some(pos) = chain.iter().position(|&c| c == j) {
+                let cycle: Vec<&str> = chain[pos..].iter().chain([&j]).map(|&c| names[c]).collect();
+                return Err(ctx.error(
+                    &rp.i(chain[pos]).k("track").k("target"),
+                    format!(
+                        "robots follow each other in a cycle ({}): a chain of followers must end at a \
+                         robot whose controller is not \"track\"",
+                        cycle.join(" -> ")
+                    ),
+                ));
+            }
+            chain.push(j);
+            j = next;
+        }
+    }
+    Ok(())
+}
+
+/// Walls as segments, closed polygons with their closing segment.
+fn segments(wall: &WallSpec) -> impl Iterator<Item = Segment> + '_ {
+    let closing = wall.closed.then(|| (wall.points.last(), wall.points.first()));
+    let closing = closing.and_then(|(a, b)| Some(Segment::new(*a?, *b?)));
+    wall.points.windows(2).map(|w| Segment::new(w[0], w[1])).chain(closing)
+}
+
+fn check_overlaps(
+    ctx: &Context<'_>,
+    root: &FieldPath,
+    walls: &[WallSpec],
+    robots: &[RobotSpec],
+) -> Result<()> {
+    let rp = root.k("robots");
+    for (i, r) in robots.iter().enumerate() {
+        let c = r.pose.position();
+        let radius = r.body.radius_m;
+        for (w, wall) in walls.iter().enumerate() {
+            let d = segments(wall).map(|s| s.distance(c)).fold(f64::INFINITY, f64::min);
+            if d < radius {
+                let wp = root.k("arena").k("walls").i(w);
+                return Err(ctx.error(
+                    &rp.i(i).k("pose"),
+                    format!(
+                        "robot \"{}\" overlaps wall {w} (arena.walls[{w}], {}): its centre is {d:.4} m from the \
+                         wall, less than its radius {radius} m",
+                        r.name,
+                        ctx.describe(&wp)
+                    ),
+                ));
+            }
+        }
+        for (j, o) in robots[..i].iter().enumerate() {
+            let d = (o.pose.position() - c).norm();
+            let sum = radius + o.body.radius_m;
+            if d < sum {
+                return Err(ctx.error(
+                    &rp.i(i).k("pose"),
+                    format!(
+                        "robot \"{}\" overlaps robot \"{}\" ({}): their centres are {d:.4} m apart, less than \
+                         the sum of their radii {sum} m",
+                        r.name,
+                        o.name,
+                        ctx.describe(&rp.i(j).k("pose"))
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn rab(ctx: &Context<'_>, p: &FieldPath, raw: &RawRab) -> Result<RabParams> {
+    let d = RabParams::default();
+    let unit = |name: &str, v: Option<f64>, default: f64, lo_open: bool, hi_open: bool| -> Result<f64> {
+        let Some(v) = v else { return Ok(default) };
+        let lo_ok = if lo_open { v > 0.0 } else { v >= 0.0 };
+        let hi_ok = if hi_open { v < 1.0 } else { v <= 1.0 };
+        if v.is_finite() && lo_ok && hi_ok {
+            Ok(v)
+        } else {
+            let range = format!("{}0, 1{}", if lo_open { "(" } else { "[" }, if hi_open { ")" } else { "]" });
+            Err(ctx.error(&p.k(name), format!("must be in {range}, got {v}")))
+        }
+    };
+    let d_sigma = match d.range_noise {
+        RangeNoise::Inverse { sigma } => sigma,
+        RangeNoise::Measured => 0.1,
+    };
+    let sigma = opt(ctx, &p.k("range_noise_sigma"), raw.range_noise_sigma, d_sigma, non_negative)?;
+    let range_noise = match raw.range_noise.as_deref() {
+        None => match d.range_noise {
+            RangeNoise::Inverse { .. } => RangeNoise::Inverse { sigma },
+            m => m,
+        },
+        Some(s) => {
+            match one_of(ctx, &p.k("range_noise"), "range noise model", s, &["inverse", "measured"])? {
+                "inverse" => RangeNoise::Inverse { sigma },
+                _ => RangeNoise::Measured,
+            }
+        }
+    };
+    let max_messages = match &raw.max_messages {
+        None => d.max_messages,
+        Some(v) => {
+            let n = integer(ctx, &p.k("max_messages"), v, 0, i64::MAX, "an integer >= 0 (0 = no cap)")?;
+            usize::try_from(n).unwrap_or(usize::MAX)
+        }
+    };
+    Ok(RabParams {
+        enabled: raw.enabled.unwrap_or(d.enabled),
+        reflections: raw.reflections.unwrap_or(d.reflections),
+        own_returns: raw.own_returns.unwrap_or(d.own_returns),
+        range_m: opt(ctx, &p.k("range_m"), raw.range_m, d.range_m, positive)?,
+        wall_reflectivity: unit(
+            "wall_reflectivity",
+            raw.wall_reflectivity,
+            d.wall_reflectivity,
+            true,
+            false,
+        )?,
+        body_reflectivity: unit(
+            "body_reflectivity",
+            raw.body_reflectivity,
+            d.body_reflectivity,
+            false,
+            false,
+        )?,
+        bearing_noise_rad: match raw.bearing_noise_deg {
+            Some(deg) => non_negative(ctx, &p.k("bearing_noise_deg"), deg)?.to_radians(),
+            None => d.bearing_noise_rad,
+        },
+        range_noise,
+        own_range_sigma: opt(
+            ctx,
+            &p.k("own_range_sigma"),
+            raw.own_range_sigma,
+            d.own_range_sigma,
+            non_negative,
+        )?,
+        loss_probability: unit("loss_probability", raw.loss_probability, d.loss_probability, false, true)?,
+        max_messages,
+    })
+}
