@@ -6,6 +6,7 @@ use anyhow::Context;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use wallfollow_experiment::report::{ReportError, run_paper_study, write_paper_report};
 use wallfollow_experiment::run::{RunOptions, run_to_dir};
 use wallfollow_experiment::scenario::{self, Override, ScenarioError};
 
@@ -59,6 +60,11 @@ enum Command {
         #[arg(long)]
         no_plots: bool,
     },
+    /// Regenerate a report in the docs from fresh runs.
+    Report {
+        #[command(subcommand)]
+        which: Report,
+    },
     /// Check a scenario (with overrides) without running it.
     Validate {
         /// The scenario file (TOML).
@@ -69,9 +75,30 @@ enum Command {
     },
 }
 
+#[derive(Subcommand, Debug)]
+enum Report {
+    /// The paper's findings (sections 4.2-4.4): runs paper-fig4 and three variants of
+    /// paper-fig5 over several seeds, checks each finding and writes
+    /// DOCS/paper-report.md and DOCS/figures/paper-fig{4,5}.{svg,png}.
+    /// Exits 1 if a finding does not hold.
+    Paper {
+        /// Directory holding paper-fig4.toml and paper-fig5.toml.
+        #[arg(long, default_value = "scenarios", value_name = "DIR")]
+        scenarios: PathBuf,
+        /// Seeds to run, comma separated.
+        #[arg(long, value_delimiter = ',', default_values_t = [1u64, 2, 3, 4, 5], value_name = "N,N,...")]
+        seeds: Vec<u64>,
+        /// Docs directory to write into.
+        #[arg(long, default_value = "docs", value_name = "DIR")]
+        docs: PathBuf,
+    },
+}
+
 /// Input errors exit with 2, everything else with 1.
 fn exit_code(e: &anyhow::Error) -> u8 {
-    if e.downcast_ref::<ScenarioError>().is_some() { 2 } else { 1 }
+    let input = e.downcast_ref::<ScenarioError>().is_some()
+        || matches!(e.downcast_ref::<ReportError>(), Some(ReportError::Scenario(_)));
+    if input { 2 } else { 1 }
 }
 
 fn main() -> ExitCode {
@@ -101,6 +128,25 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             );
             if !no_plots {
                 println!("plot: {}", out.join("trajectory.svg").display());
+            }
+            Ok(())
+        }
+        Command::Report { which: Report::Paper { scenarios, seeds, docs } } => {
+            if seeds.is_empty() {
+                anyhow::bail!("--seeds: give at least one seed");
+            }
+            let study = run_paper_study(&scenarios, &seeds)?;
+            let seed_list: Vec<String> = seeds.iter().map(u64::to_string).collect();
+            let command = format!("wallfollow report paper --seeds {}", seed_list.join(","));
+            let findings = write_paper_report(&study, &scenarios, &docs, &command)?;
+            let mut failed = 0;
+            for f in &findings {
+                println!("[{}] {}: {}", if f.holds { "holds" } else { "FAILS" }, f.id, f.evidence);
+                failed += usize::from(!f.holds);
+            }
+            println!("wrote {}", docs.join("paper-report.md").display());
+            if failed > 0 {
+                anyhow::bail!("{failed} finding(s) do not hold");
             }
             Ok(())
         }

@@ -67,11 +67,11 @@ pub struct WallFollowParams {
     pub body_radius_m: f64,
     /// Forward wheel speed `omega_k` of eq. (5), rad/s (3.9 rad/s = 0.08 m/s on 20.5 mm wheels).
     pub forward_rad_s: f64,
-    /// `k_p_phi` of eq. (6), wheel rad/s per rad of angle error (default 6.0).
+    /// `k_p_phi` of eq. (6), wheel rad/s per rad of angle error (default 12).
     pub kp_phi: f64,
     /// Derivative gain of eq. (6) (the paper's `k_i_phi`), wheel rad/s per rad/s (default 0.1).
     pub kd_phi: f64,
-    /// `k_pr` of eq. (7), wheel rad/s per m of distance error (default 140).
+    /// `k_pr` of eq. (7), wheel rad/s per m of distance error (default 200).
     pub kp_r: f64,
     /// Derivative gain of eq. (7) (the paper's `k_ir`), wheel rad/s per m/s (default 5).
     pub kd_r: f64,
@@ -98,9 +98,9 @@ impl Default for WallFollowParams {
             distance_m: 0.05,
             body_radius_m: 0.035,
             forward_rad_s: 3.9,
-            kp_phi: 6.0,
+            kp_phi: 12.0,
             kd_phi: 0.1,
-            kp_r: 140.0,
+            kp_r: 200.0,
             kd_r: 5.0,
             max_wheel_rad_s: 2.0 * core::f64::consts::PI,
             switch_bearing_rad: 0.5,

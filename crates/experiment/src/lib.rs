@@ -5,5 +5,6 @@
 
 pub mod metrics;
 pub mod plot;
+pub mod report;
 pub mod run;
 pub mod scenario;

@@ -194,6 +194,11 @@ struct FollowAcc {
     steps: u64,
     mirror_steps: u64,
     avoid_steps: u64,
+    /// steps and avoidance steps near convex corners, and on straight stretches
+    convex_steps: u64,
+    convex_avoid_steps: u64,
+    straight_steps: u64,
+    straight_avoid_steps: u64,
     lost_steps: u64,
     /// path deviation samples on straight stretches, for the zigzag after detrending
     straight_series: Vec<(u64, f64)>,
@@ -386,6 +391,15 @@ impl Metrics {
                         // signed deviation: positive to the left of the leader's path
                         f.straight_series.push((step, signed_polyline_distance(trail, p)));
                     }
+                    let avoiding = st_dec.mode == Mode::Avoiding;
+                    if near_convex {
+                        f.convex_steps += 1;
+                        f.convex_avoid_steps += u64::from(avoiding);
+                    }
+                    if straight {
+                        f.straight_steps += 1;
+                        f.straight_avoid_steps += u64::from(avoiding);
+                    }
                     match st_dec.mode {
                         Mode::Avoiding => f.avoid_steps += 1,
                         Mode::TargetLost => f.lost_steps += 1,
@@ -455,6 +469,7 @@ impl Metrics {
                 m.insert("path_deviation_rms_m".into(), json!(f.deviation.rms()));
                 m.insert("path_deviation_max_m".into(), json!(f.deviation.max()));
                 m.insert("straight_path_deviation_rms_m".into(), json!(f.straight_dev.rms()));
+                m.insert("straight_path_deviation_max_m".into(), json!(f.straight_dev.max()));
                 m.insert("concave_path_deviation_max_m".into(), json!(f.concave_max));
                 m.insert("convex_path_deviation_max_m".into(), json!(f.convex_max));
                 m.insert("zigzag_rms_m".into(), json!(zigzag_rms(&f.straight_series, window)));
@@ -462,6 +477,15 @@ impl Metrics {
                 m.insert("turn_reversals_per_m".into(), json!(per_m));
                 m.insert("mirror_lock_fraction".into(), json!(f.mirror_steps as f64 / steps));
                 m.insert("avoidance_fraction".into(), json!(f.avoid_steps as f64 / steps));
+                let frac = |a: u64, n: u64| if n == 0 { 0.0 } else { a as f64 / n as f64 };
+                m.insert(
+                    "convex_avoidance_fraction".into(),
+                    json!(frac(f.convex_avoid_steps, f.convex_steps)),
+                );
+                m.insert(
+                    "straight_avoidance_fraction".into(),
+                    json!(frac(f.straight_avoid_steps, f.straight_steps)),
+                );
                 m.insert("target_lost_fraction".into(), json!(f.lost_steps as f64 / steps));
             }
             out.insert(sim.robots()[i].name.clone(), Value::Object(m));

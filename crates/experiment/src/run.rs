@@ -255,6 +255,23 @@ pub fn trajectory_plot<'a>(s: &'a Scenario, result: &'a RunResult) -> Vec<PlotRo
         .collect()
 }
 
+/// Draws a run's trajectory plot (walls, paths, start and end poses; paper Fig. 4/5)
+/// as SVG and PNG.
+pub fn write_trajectory_plots(
+    s: &Scenario,
+    result: &RunResult,
+    svg: &Path,
+    png: &Path,
+) -> Result<(), RunError> {
+    let robots = trajectory_plot(s, result);
+    let walls: Vec<(Vec<[f64; 2]>, bool)> =
+        s.world.walls.iter().map(|w| (w.points.iter().map(|p| [p.x, p.y]).collect(), w.closed)).collect();
+    let title = format!("{} (seed {})", s.name, s.world.seed);
+    let tp = TrajectoryPlot { title: &title, walls: &walls, robots: &robots };
+    plot::trajectory_svg(&tp, svg).map_err(|e| RunError::Plot(e.to_string()))?;
+    plot::trajectory_png(&tp, png).map_err(|e| RunError::Plot(e.to_string()))
+}
+
 /// Runs a scenario and writes DIR/summary.json, DIR/trajectory.csv,
 /// DIR/detections.csv, DIR/trajectory.svg and DIR/trajectory.png.
 pub fn run_to_dir(s: &Scenario, out: &Path, opts: RunOptions) -> Result<RunResult, RunError> {
@@ -274,19 +291,7 @@ pub fn run_to_dir(s: &Scenario, out: &Path, opts: RunOptions) -> Result<RunResul
         text.push('\n');
         fs::write(&summary_path, text).map_err(io_err(&summary_path))?;
         if opts.plots {
-            let robots = trajectory_plot(s, &result);
-            let walls: Vec<(Vec<[f64; 2]>, bool)> = s
-                .world
-                .walls
-                .iter()
-                .map(|w| (w.points.iter().map(|p| [p.x, p.y]).collect(), w.closed))
-                .collect();
-            let title = format!("{} (seed {})", s.name, s.world.seed);
-            let tp = TrajectoryPlot { title: &title, walls: &walls, robots: &robots };
-            plot::trajectory_svg(&tp, &stage.join("trajectory.svg"))
-                .map_err(|e| RunError::Plot(e.to_string()))?;
-            plot::trajectory_png(&tp, &stage.join("trajectory.png"))
-                .map_err(|e| RunError::Plot(e.to_string()))?;
+            write_trajectory_plots(s, &result, &stage.join("trajectory.svg"), &stage.join("trajectory.png"))?;
         }
         // move into place
         for entry in fs::read_dir(&stage).map_err(io_err(&stage))? {

@@ -1,0 +1,4 @@
+//! Scenario tests: the shipped paper scenarios reproduce the paper's findings.
+//! One integration-test binary for the crate (fast links on small machines).
+
+mod paper;
