@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use wallfollow_experiment::report::{ReportError, run_paper_study, write_paper_report};
 use wallfollow_experiment::run::{RunOptions, run_to_dir};
-use wallfollow_experiment::scenario::{self, Override, ScenarioError};
+use wallfollow_experiment::scenario::{self, ScenarioError};
 
 /// Multi-robot wall following on simulated e-puck robots, after "Wall-following
 /// Control of Multi-Robot Based on Moving Target Tracking and Obstacle Avoidance".
@@ -49,7 +49,7 @@ enum Command {
         /// `--set robots.leader.wall_follow.distance_m=0.06`,
         /// `--set experiment.duration_s=30`. Repeatable, applied in order.
         #[arg(long = "set", value_name = "PATH=VALUE")]
-        set: Vec<Override>,
+        set: Vec<String>,
         /// Threads for sensing and control (results are identical for any count).
         #[arg(long, default_value_t = 1, value_name = "N")]
         threads: usize,
@@ -59,6 +59,11 @@ enum Command {
         /// Skip trajectory.svg and trajectory.png.
         #[arg(long)]
         no_plots: bool,
+    },
+    /// Benchmarks; each prints one JSON line.
+    Bench {
+        #[command(subcommand)]
+        which: Bench,
     },
     /// Regenerate a report in the docs from fresh runs.
     Report {
@@ -71,7 +76,27 @@ enum Command {
         scenario: PathBuf,
         /// Overrides, as for `run`.
         #[arg(long = "set", value_name = "PATH=VALUE")]
-        set: Vec<Override>,
+        set: Vec<String>,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum Bench {
+    /// The swarm workload of the Enki/ARGoS comparison (docs/performance.md):
+    /// N e-pucks with IR sensors and a Braitenberg controller on a grid.
+    Swarm {
+        /// Number of robots.
+        #[arg(long, default_value_t = 1000)]
+        robots: usize,
+        /// Simulated time, s (control step 0.1 s).
+        #[arg(long, default_value_t = 60.0)]
+        sim_seconds: f64,
+        /// Threads for sensing and control.
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+        /// Every robot also emits and receives range & bearing messages (reflections on).
+        #[arg(long)]
+        rab: bool,
     },
 }
 
@@ -115,6 +140,7 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Run { scenario, out, seed, set, threads, no_logs, no_plots } => {
+            let set = scenario::parse_overrides(&scenario, &set)?;
             let s = scenario::load(&scenario, &set, seed)?;
             let opts = RunOptions { threads, logs: !no_logs, plots: !no_plots };
             let result =
@@ -129,6 +155,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             if !no_plots {
                 println!("plot: {}", out.join("trajectory.svg").display());
             }
+            Ok(())
+        }
+        Command::Bench { which: Bench::Swarm { robots, sim_seconds, threads, rab } } => {
+            if robots == 0 || !(sim_seconds.is_finite() && sim_seconds > 0.0) {
+                anyhow::bail!("--robots must be >= 1 and --sim-seconds > 0");
+            }
+            let v = wallfollow_experiment::bench::swarm(robots, sim_seconds, threads, rab)?;
+            println!("{v}");
             Ok(())
         }
         Command::Report { which: Report::Paper { scenarios, seeds, docs } } => {
@@ -151,6 +185,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Validate { scenario, set } => {
+            let set = scenario::parse_overrides(&scenario, &set)?;
             let s = scenario::load(&scenario, &set, None)?;
             println!(
                 "{}: ok ({} walls, {} robots, {} s at dt {} s)",

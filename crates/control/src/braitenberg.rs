@@ -16,7 +16,10 @@ pub struct BraitenbergParams {
     pub max_speed_m_s: f64,
     /// Wheel radius to turn m/s into rad/s, m (e-puck: 0.0205).
     pub wheel_radius_m: f64,
-    /// Raw IR value read as p = 1 (the sensor's saturation, 4095).
+    /// Raw IR value read as p = 0: what the sensor reports with nothing in range
+    /// (Webots table at 7 cm: 67.19).
+    pub ir_floor: f64,
+    /// Raw IR value read as p = 1 (Webots table at 1 cm: 1465.73).
     pub ir_full_scale: f64,
 }
 
@@ -28,13 +31,16 @@ impl Default for BraitenbergParams {
             bias: 0.5,
             max_speed_m_s: 0.10,
             wheel_radius_m: 0.0205,
-            ir_full_scale: 4095.0,
+            ir_floor: 67.19,
+            ir_full_scale: 1465.73,
         }
     }
 }
 
 /// The benchmark's Braitenberg vehicle: `left = bias + sum WL_k p_k`, likewise right,
-/// each clamped to [-1, 1] and scaled to `max_speed_m_s`; `p_k = raw_k / full scale`.
+/// each clamped to [-1, 1] and scaled to `max_speed_m_s`;
+/// `p_k = (raw_k - floor) / (full scale - floor)` clamped to [0, 1] (benchmark.md asks for
+/// p in [0, 1]; this maps the sensor's range, 7 cm to 1 cm, onto it).
 #[derive(Debug, Clone)]
 pub struct Braitenberg {
     params: BraitenbergParams,
@@ -52,7 +58,8 @@ impl Controller for Braitenberg {
         let p = &self.params;
         let (mut l, mut r) = (p.bias, p.bias);
         for k in 0..IR_COUNT {
-            let x = (f64::from(readings.ir_raw[k]) / p.ir_full_scale).clamp(0.0, 1.0);
+            let x = ((f64::from(readings.ir_raw[k]) - p.ir_floor) / (p.ir_full_scale - p.ir_floor))
+                .clamp(0.0, 1.0);
             l += p.weights_left[k] * x;
             r += p.weights_right[k] * x;
         }

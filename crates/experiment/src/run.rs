@@ -293,11 +293,24 @@ pub fn run_to_dir(s: &Scenario, out: &Path, opts: RunOptions) -> Result<RunResul
         if opts.plots {
             write_trajectory_plots(s, &result, &stage.join("trajectory.svg"), &stage.join("trajectory.png"))?;
         }
-        // move into place
+        // move into place, and drop outputs of an earlier run that this run did not
+        // produce, so DIR always describes one run
         for entry in fs::read_dir(&stage).map_err(io_err(&stage))? {
             let entry = entry.map_err(io_err(&stage))?;
             let to = out.join(entry.file_name());
             fs::rename(entry.path(), &to).map_err(io_err(&to))?;
+        }
+        let skipped: &[&str] = match (opts.logs, opts.plots) {
+            (true, true) => &[],
+            (false, true) => &["trajectory.csv", "detections.csv"],
+            (true, false) => &["trajectory.svg", "trajectory.png"],
+            (false, false) => &["trajectory.csv", "detections.csv", "trajectory.svg", "trajectory.png"],
+        };
+        for name in skipped {
+            let stale = out.join(name);
+            if stale.exists() {
+                fs::remove_file(&stale).map_err(io_err(&stale))?;
+            }
         }
         Ok(result)
     })();

@@ -192,6 +192,21 @@ impl FromStr for Override {
     }
 }
 
+/// Parses `--set` arguments for the scenario at `path`: a malformed one is a
+/// [`ScenarioError::Override`] naming the file and the argument.
+pub fn parse_overrides(path: &Path, args: &[String]) -> Result<Vec<Override>, ScenarioError> {
+    args.iter()
+        .map(|text| {
+            text.parse::<Override>().map_err(|e| ScenarioError::Override {
+                origin: path.display().to_string(),
+                text: text.clone(),
+                path: text.split_once('=').map_or(text.as_str(), |(p, _)| p).trim().to_owned(),
+                message: format!("{} (expected PATH=VALUE, e.g. experiment.duration_s=30)", e.reason),
+            })
+        })
+        .collect()
+}
+
 /// Reads, overrides and validates the scenario file at `path`. `seed`, if given,
 /// replaces `experiment.seed`.
 ///

@@ -58,15 +58,17 @@ impl GridShape {
         self.len() == 0
     }
 
+    // `as` truncates toward zero, which is floor for the positive values kept here
+    // (a libm floor call was 8% of a swarm step on baseline x86-64).
     #[inline]
     fn col(&self, x: f64) -> u32 {
-        let c = ((x - self.origin.x) / self.cell_m).floor();
+        let c = (x - self.origin.x) / self.cell_m;
         if c <= 0.0 { 0 } else { (c as u32).min(self.nx - 1) }
     }
 
     #[inline]
     fn row(&self, y: f64) -> u32 {
-        let c = ((y - self.origin.y) / self.cell_m).floor();
+        let c = (y - self.origin.y) / self.cell_m;
         if c <= 0.0 { 0 } else { (c as u32).min(self.ny - 1) }
     }
 

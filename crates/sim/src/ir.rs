@@ -8,7 +8,7 @@
 //! rounded and clamped to 0..=4095 as the robot reports them.
 
 use crate::bodies::Bodies;
-use crate::geometry::{Pose, Vec2};
+use crate::geometry::{Pose, Segment, Vec2, ray_circle};
 use crate::spec::IrParams;
 use crate::walls::Walls;
 use rand::Rng;
@@ -55,19 +55,44 @@ impl IrModel {
     /// Distance from sensor `k` of a robot at `pose` to the nearest obstacle within
     /// the table's range, m (`None` when nothing is in range). `me` is the robot's
     /// own body index (skipped).
-    #[inline]
     pub fn distance(&self, k: usize, pose: &Pose, me: usize, walls: &Walls, bodies: &Bodies) -> Option<f64> {
-        let o = pose.transform_point(self.params.positions[k]);
-        let dir = self.dirs[k].rotated(pose.theta);
-        let mut best = walls.ray_cast(o, dir, self.max_range_m).map(|h| h.0);
-        let reach = best.unwrap_or(self.max_range_m);
-        if let Some((s, _)) = bodies.ray_cast(o, dir, reach, me) {
-            best = Some(s);
+        let mut scratch = IrScratch::default();
+        scratch.gather(pose, me, self.reach(), walls, bodies);
+        self.distance_in(k, pose, &scratch)
+    }
+
+    /// Farthest a ray reaches from the robot's centre, m.
+    fn reach(&self) -> f64 {
+        let r = self.params.positions.iter().map(|p| p.norm()).fold(0.0, f64::max);
+        r + self.max_range_m
+    }
+
+    fn distance_in(&self, k: usize, pose: &Pose, near: &IrScratch) -> Option<f64> {
+        // world_from_robot rotation, computed once per robot in `gather`
+        let (sn, cs) = near.sin_cos;
+        let rot = |v: Vec2| Vec2::new(cs * v.x - sn * v.y, sn * v.x + cs * v.y);
+        let o = pose.position() + rot(self.params.positions[k]);
+        let dir = rot(self.dirs[k]);
+        let mut best = self.max_range_m;
+        let mut hit = false;
+        for s in &near.segments {
+            if let Some(t) = s.ray_hit(o, dir, best) {
+                best = t;
+                hit = true;
+            }
         }
-        best
+        for &(c, r) in &near.discs {
+            if let Some(t) = ray_circle(o, dir, c, r, best) {
+                best = t;
+                hit = true;
+            }
+        }
+        hit.then_some(best)
     }
 
     /// Reads all 8 sensors of robot `me` at `pose`, drawing noise from `rng`.
+    /// `scratch` holds the nearby obstacles between calls (no allocation once warm).
+    #[allow(clippy::too_many_arguments)]
     pub fn sense<R: Rng + ?Sized>(
         &self,
         pose: &Pose,
@@ -75,16 +100,45 @@ impl IrModel {
         walls: &Walls,
         bodies: &Bodies,
         rng: &mut R,
+        scratch: &mut IrScratch,
     ) -> [u16; 8] {
+        scratch.gather(pose, me, self.reach(), walls, bodies);
         let mut out = [0u16; 8];
         for (k, o) in out.iter_mut().enumerate() {
-            let d = self.distance(k, pose, me, walls, bodies).unwrap_or(f64::INFINITY);
+            let d = self.distance_in(k, pose, scratch).unwrap_or(f64::INFINITY);
             let (mean, sigma) = self.response(d);
             let noise: f64 = StandardNormal.sample(rng);
-            let v = mean + noise * sigma * self.params.noise_scale;
-            *o = v.round().clamp(0.0, 4095.0) as u16;
+            let v = (mean + noise * sigma * self.params.noise_scale).clamp(0.0, 4095.0);
+            // round half up; v >= 0
+            *o = (v + 0.5) as u16;
         }
         out
+    }
+}
+
+/// The walls and bodies within IR reach of one robot, gathered once for its 8 rays.
+#[derive(Debug, Clone, Default)]
+pub struct IrScratch {
+    segments: Vec<Segment>,
+    discs: Vec<(Vec2, f64)>,
+    sin_cos: (f64, f64),
+}
+
+impl IrScratch {
+    fn gather(&mut self, pose: &Pose, me: usize, reach: f64, walls: &Walls, bodies: &Bodies) {
+        self.segments.clear();
+        self.discs.clear();
+        self.sin_cos = pose.theta.sin_cos();
+        let c = pose.position();
+        let h = Vec2::new(reach, reach);
+        walls.near(c - h, c + h, |_, s| self.segments.push(*s));
+        let hb = Vec2::new(reach + bodies.max_radius(), reach + bodies.max_radius());
+        bodies.near(c - hb, c + hb, |j| {
+            let j = j as usize;
+            if j != me {
+                self.discs.push((bodies.centre(j), bodies.radius(j)));
+            }
+        });
     }
 }
 
@@ -121,7 +175,7 @@ mod tests {
         bodies.rebuild([pose.position()].into_iter(), &[0.035]);
         let m = IrModel::new(IrParams { noise_scale: 0.0, ..Default::default() });
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        let raw = m.sense(&pose, 0, &walls, &bodies, &mut rng);
+        let raw = m.sense(&pose, 0, &walls, &bodies, &mut rng, &mut IrScratch::default());
         assert_eq!(raw[2], 384); // 383.84 at 2 cm
         assert_eq!(raw[5], 67); // nothing on the left
         assert!(raw[1] > 67 && raw[0] == 67, "{raw:?}"); // ps1 at 3.6 cm, ps0 out of range

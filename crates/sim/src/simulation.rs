@@ -7,7 +7,7 @@
 
 use crate::bodies::Bodies;
 use crate::geometry::{Pose, Vec2, sweep_disc_disc, sweep_disc_segment};
-use crate::ir::IrModel;
+use crate::ir::{IrModel, IrScratch};
 use crate::kinematics::{actual_wheels, body_speeds, integrate};
 use crate::rab::{Detection, RabMedium};
 use crate::spec::{RobotSpec, WorldSpec};
@@ -26,7 +26,7 @@ const CONTACT_BACKOFF_M: f64 = 1e-7;
 /// Largest heading change per collision sub-step, rad (chord sagitta < 0.5% of the turn radius).
 const MAX_SUBSTEP_TURN_RAD: f64 = 0.2;
 /// How far clearance is looked for, m (beyond, clearance reads this value).
-pub const CLEARANCE_HORIZON_M: f64 = 0.5;
+pub const CLEARANCE_HORIZON_M: f64 = 0.1;
 
 /// Independent noise streams per robot (ARGoS habit: one named stream per source,
 /// so adding a sensor does not change another's noise).
@@ -79,6 +79,7 @@ struct Agent {
     rab_rng: ChaCha8Rng,
     detections: Vec<Detection>,
     readings: Vec<RabReading>,
+    ir_scratch: IrScratch,
 }
 
 /// Errors in a world description the simulator cannot run.
@@ -127,6 +128,8 @@ pub struct Simulation {
     states: Vec<RobotState>,
     poses: Vec<Pose>,
     dt_s: f64,
+    /// Farthest any robot can move in one step, m (bounds the body-grid queries).
+    max_step_m: f64,
     steps: u64,
     threads: usize,
     #[cfg(feature = "parallel")]
@@ -188,6 +191,7 @@ impl Simulation {
                 rab_rng: stream(spec.seed, i, Stream::Rab),
                 detections: Vec::new(),
                 readings: Vec::new(),
+                ir_scratch: IrScratch::default(),
             })
             .collect();
         let states = spec
@@ -219,6 +223,17 @@ impl Simulation {
             agents,
             states,
             dt_s: spec.dt_s,
+            max_step_m: spec
+                .robots
+                .iter()
+                .map(|r| {
+                    r.body.max_wheel_rad_s
+                        * r.body.wheel_radius_m
+                        * r.motor_gain[0].max(r.motor_gain[1])
+                        * spec.dt_s
+                })
+                .fold(0.0, f64::max)
+                + 1e-3,
             steps: 0,
             threads: 1,
             #[cfg(feature = "parallel")]
@@ -298,11 +313,20 @@ impl Simulation {
         };
         #[cfg(feature = "parallel")]
         if let Some(pool) = &self.pool {
-            use rayon::prelude::*;
-            let agents = &mut self.agents;
-            let states = &mut self.states;
-            pool.install(|| {
-                agents.par_iter_mut().zip(states.par_iter_mut()).enumerate().with_min_len(64).for_each(sense)
+            // one contiguous block of robots per thread: each robot's result depends
+            // only on the start-of-step state and its own streams
+            let n = self.agents.len();
+            let per = n.div_ceil(self.threads).max(1);
+            let sense = &sense;
+            pool.scope(|scope| {
+                let blocks = self.agents.chunks_mut(per).zip(self.states.chunks_mut(per)).enumerate();
+                for (b, (agents, states)) in blocks {
+                    scope.spawn(move |_| {
+                        for (k, pair) in agents.iter_mut().zip(states.iter_mut()).enumerate() {
+                            sense((b * per + k, pair));
+                        }
+                    });
+                }
             });
         } else {
             self.agents.iter_mut().zip(self.states.iter_mut()).enumerate().for_each(sense);
@@ -400,7 +424,7 @@ impl Simulation {
         });
         // other robots: the grid holds start-of-step positions; robots move at most
         // a few mm per step, so widen the query by the largest possible move
-        let slack = self.bodies.max_radius() + 0.05;
+        let slack = self.bodies.max_radius() + self.max_step_m;
         self.bodies.near(lo - Vec2::new(slack, slack), hi + Vec2::new(slack, slack), |j| {
             let j = j as usize;
             if j == i {
@@ -423,7 +447,7 @@ impl Simulation {
         let rad = self.radii[i];
         let h = CLEARANCE_HORIZON_M + rad;
         let mut best = self.walls.clearance(p, h) - rad;
-        let s = h + self.bodies.max_radius() + 0.05;
+        let s = h + self.bodies.max_radius() + self.max_step_m;
         self.bodies.near(p - Vec2::new(s, s), p + Vec2::new(s, s), |j| {
             let j = j as usize;
             if j != i {
@@ -447,7 +471,8 @@ struct SenseCtx<'a> {
 impl SenseCtx<'_> {
     fn sense_and_decide(&self, i: usize, agent: &mut Agent, state: &mut RobotState) {
         let pose = &self.poses[i];
-        let ir_raw = self.ir.sense(pose, i, self.walls, self.bodies, &mut agent.ir_rng);
+        let ir_raw =
+            self.ir.sense(pose, i, self.walls, self.bodies, &mut agent.ir_rng, &mut agent.ir_scratch);
         self.rab.receive(i, self.poses, self.walls, self.bodies, &mut agent.rab_rng, &mut agent.detections);
         agent.readings.clear();
         agent.readings.extend(agent.detections.iter().map(|d| d.reading));

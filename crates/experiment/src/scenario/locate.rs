@@ -279,11 +279,13 @@ impl<'a> Context<'a> {
 
     /// Where the value at `path` came from.
     ///
-    /// An override whose path is `path` or an ancestor of it set the value. Else
+    /// An override whose path is `path`, an ancestor or a part of it set the value. Else
     /// the value (or, if absent, its nearest ancestor) is in the file, unless that
     /// ancestor was itself created by an override (a table a `--set` made).
     pub(crate) fn location(&self, path: &FieldPath) -> Location {
-        if let Some(a) = self.applied.iter().rev().find(|a| path.starts_with(&a.path)) {
+        if let Some(a) =
+            self.applied.iter().rev().find(|a| path.starts_with(&a.path) || a.path.starts_with(path))
+        {
             return Location::Override(a.text.clone());
         }
         let mut p = path.clone();

@@ -1,0 +1,12 @@
+//! Integration tests of the `wallfollow` binary: input errors (exit code 2, one
+//! line naming the file, the field and the line, nothing written), successful runs
+//! and their outputs, `--set` / `--seed` overrides, determinism across runs and
+//! thread counts, and `--help`.
+
+mod common;
+
+mod bad_input;
+mod determinism;
+mod help;
+mod outputs;
+mod overrides;

@@ -1,0 +1,148 @@
+//! The swarm benchmark of ../shared/guide/benchmark.md: N e-pucks on a grid in a
+//! square arena, each reading its 8 IR sensors and running the Braitenberg
+//! controller, through the same simulator path as `wallfollow run` (sensors,
+//! contacts, exact kinematics), with no logging.
+
+use serde_json::{Value, json};
+use std::time::Instant;
+use wallfollow_control::{Braitenberg, BraitenbergParams};
+use wallfollow_sim::{
+    BodyParams, BoxedController, IrParams, Pose, RabParams, RobotSpec, SimError, Simulation, Vec2, WallSpec,
+    WorldSpec,
+};
+
+/// Grid spacing of the layout, m (benchmark.md).
+pub const SPACING_M: f64 = 0.25;
+/// Control step of the workload, s (benchmark.md).
+pub const DT_S: f64 = 0.1;
+
+/// SplitMix64, the generator benchmark.md seeds the headings with.
+#[derive(Debug, Clone)]
+pub struct SplitMix64(u64);
+
+impl SplitMix64 {
+    /// A generator with the given state.
+    pub fn new(seed: u64) -> Self {
+        SplitMix64(seed)
+    }
+    /// The next output.
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+}
+
+/// The benchmark layout for `n` robots: arena side (m) and poses.
+/// k = ceil(sqrt(n)), side = 0.25 k + 0.25, robot i at ((i mod k) + 1) 0.25,
+/// (floor(i / k) + 1) 0.25, heading (z_i >> 11) 2^-53 2 pi (benchmark.md).
+pub fn layout(n: usize) -> (f64, Vec<Pose>) {
+    let k = (n as f64).sqrt().ceil().max(1.0) as usize;
+    let side = SPACING_M * k as f64 + SPACING_M;
+    let mut rng = SplitMix64::new(42);
+    let poses = (0..n)
+        .map(|i| {
+            let z = rng.next_u64();
+            let heading = (z >> 11) as f64 * (1.0 / (1u64 << 53) as f64) * 2.0 * std::f64::consts::PI;
+            Pose::new(((i % k) + 1) as f64 * SPACING_M, ((i / k) + 1) as f64 * SPACING_M, heading)
+        })
+        .collect();
+    (side, poses)
+}
+
+/// The benchmark world: `n` robots, 4 walls, IR only unless `rab` is set (then every
+/// robot emits and receives, reflections on).
+pub fn world(n: usize, rab: bool, seed: u64) -> WorldSpec {
+    let (side, poses) = layout(n);
+    let corners = [Vec2::new(0.0, 0.0), Vec2::new(side, 0.0), Vec2::new(side, side), Vec2::new(0.0, side)];
+    WorldSpec {
+        walls: vec![WallSpec { points: corners.to_vec(), closed: true }],
+        robots: poses
+            .into_iter()
+            .enumerate()
+            .map(|(i, pose)| RobotSpec {
+                name: format!("r{i}"),
+                pose,
+                body: BodyParams::default(),
+                motor_gain: [1.0, 1.0],
+            })
+            .collect(),
+        dt_s: DT_S,
+        seed,
+        ir: IrParams::default(),
+        rab: RabParams { enabled: rab, ..RabParams::default() },
+    }
+}
+
+/// The benchmark's controllers.
+pub fn controllers(n: usize) -> Vec<BoxedController> {
+    (0..n).map(|_| Box::new(Braitenberg::new(BraitenbergParams::default())) as BoxedController).collect()
+}
+
+/// Peak resident memory of this process, bytes (Linux `VmHWM`; 0 elsewhere).
+pub fn peak_rss_bytes() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|kb| kb.parse::<u64>().ok())
+        })
+        .map_or(0, |kb| kb * 1024)
+}
+
+/// Runs the workload and returns the JSON line's object: robots, steps, wall_s,
+/// rtf, robot_steps_per_s, peak_rss_bytes, threads, rab.
+pub fn swarm(n: usize, sim_seconds: f64, threads: usize, rab: bool) -> Result<Value, SimError> {
+    let start = Instant::now();
+    let spec = world(n, rab, 1);
+    let mut sim = Simulation::new(&spec, controllers(n))?;
+    sim.set_threads(threads);
+    let steps = (sim_seconds / DT_S).round().max(1.0) as u64;
+    for _ in 0..steps {
+        sim.step();
+    }
+    let wall_s = start.elapsed().as_secs_f64();
+    let contacts: u64 = sim.states().iter().map(|s| s.contacts).sum();
+    Ok(json!({
+        "robots": n,
+        "steps": steps,
+        "sim_seconds": steps as f64 * DT_S,
+        "threads": threads,
+        "rab": rab,
+        "wall_s": wall_s,
+        "rtf": steps as f64 * DT_S / wall_s,
+        "robot_steps_per_s": (n as u64 * steps) as f64 / wall_s,
+        "ns_per_robot_step": wall_s * 1e9 / (n as u64 * steps) as f64,
+        "peak_rss_bytes": peak_rss_bytes(),
+        "contacts": contacts,
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn layout_matches_the_published_one() {
+        // ../shared/bench/layout_10.csv: side 1.25, robot 0 at (0.25, 0.25) heading
+        // 4.659389550619531, robot 1 at (0.5, 0.25) heading 1.0047466309895796
+        let (side, poses) = layout(10);
+        assert_eq!(side, 1.25);
+        assert_eq!(poses[0], Pose::new(0.25, 0.25, 4.659389550619531));
+        assert_eq!(poses[1], Pose::new(0.5, 0.25, 1.0047466309895796));
+        assert_eq!(poses[3], Pose::new(1.0, 0.25, 2.1626140529289333));
+        assert_eq!(layout(1000).0, 0.25 * 32.0 + 0.25);
+    }
+
+    #[test]
+    fn swarm_runs_and_reports() {
+        let v = swarm(16, 1.0, 1, true).unwrap();
+        assert_eq!(v["robots"], 16);
+        assert_eq!(v["steps"], 10);
+        assert!(v["robot_steps_per_s"].as_f64().unwrap() > 0.0);
+    }
+}
