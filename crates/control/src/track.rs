@@ -145,11 +145,12 @@ impl Track {
     }
 
     /// Eq. (8)-(9) for a target at bearing `phi_f` (rad) and range `d` (m).
-    fn track(&mut self, phi_f: f64, d: f64, dt_s: f64) -> (f64, f64) {
+    /// `elapsed_s` is the time since the previous target sample.
+    fn track(&mut self, phi_f: f64, d: f64, elapsed_s: f64) -> (f64, f64) {
         let p = &self.params;
         let e_d = d - p.distance_m;
         let (dphi, dd) = match self.last {
-            Some((lp, ld)) if dt_s > 0.0 => (wrap_angle(phi_f - lp) / dt_s, (e_d - ld) / dt_s),
+            Some((lp, ld)) if elapsed_s > 0.0 => (wrap_angle(phi_f - lp) / elapsed_s, (e_d - ld) / elapsed_s),
             _ => (0.0, 0.0),
         };
         self.last = Some((phi_f, e_d));
@@ -164,6 +165,7 @@ impl Controller for Track {
     fn step(&mut self, readings: &Readings<'_>) -> Decision {
         let p = self.params;
         let chosen = self.select_target(readings);
+        let elapsed = readings.dt_s + self.missing_s;
         if let Some(i) = chosen {
             self.last_bearing = readings.rab[i].bearing_rad;
             self.missing_s = 0.0;
@@ -186,7 +188,7 @@ impl Controller for Track {
         match chosen {
             Some(i) => {
                 let d = readings.rab[i];
-                let (l, r) = self.track(d.bearing_rad, d.range_m, readings.dt_s);
+                let (l, r) = self.track(d.bearing_rad, d.range_m, elapsed);
                 let wheels = saturate(l, r, p.max_wheel_rad_s);
                 self.last_command = Some(wheels);
                 Decision { wheels, mode: Mode::Tracking, steered_to: Some(i) }

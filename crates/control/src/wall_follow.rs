@@ -168,13 +168,15 @@ impl WallFollow {
         let phi_t = p.side.phi_target();
         let e_phi = wrap_angle(phi - phi_t);
         let e_r = r - (p.distance_m + p.body_radius_m);
+        // the last sample may be older than one period after a lost-return hold
+        let elapsed = dt_s + self.missing_s;
         let (de_phi, de_r) = match self.last {
             Some((lp, lr))
-                if dt_s > 0.0
+                if elapsed > 0.0
                     && wrap_angle(e_phi - lp).abs() < p.switch_bearing_rad
                     && (e_r - lr).abs() < p.switch_range_m =>
             {
-                (wrap_angle(e_phi - lp) / dt_s, (e_r - lr) / dt_s)
+                (wrap_angle(e_phi - lp) / elapsed, (e_r - lr) / elapsed)
             }
             _ => (0.0, 0.0),
         };

@@ -1,5 +1,5 @@
 //! Metrics of a run, computed from ground truth after every step (definitions in
-//! ../shared/guide/modeling.md and docs/metrics.md).
+//! ../shared/guide/modeling.md and docs/model.md#metrics).
 //!
 //! The metrics are a post-step hook around the simulator: they read the world's
 //! state and never change it.
@@ -237,7 +237,8 @@ pub struct Metrics {
 }
 
 /// A follower is "at a corner" within this distance of where the chain's wall
-/// follower turns (modeling.md: within 15 cm of a concave corner), m. That turning
+/// follower turns (issue #3 defines the concave-corner deviation within 15 cm of
+/// a concave corner), m. That turning
 /// point is the leader's set-point distance (`R` + body radius) from the vertex, so
 /// the zone is a disc of radius `CORNER_ZONE_M + R + body radius` around the vertex.
 pub const CORNER_ZONE_M: f64 = 0.15;

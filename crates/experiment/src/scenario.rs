@@ -42,9 +42,9 @@
 //! body_reflectivity = 0.7             # in [0, 1]
 //! bearing_noise_deg = 2.0             # >= 0
 //! range_noise = "inverse"             # "inverse" | "measured"
-//! range_noise_sigma = 0.1             # >= 0, used by "inverse"
+//! range_noise_sigma = 0.3             # >= 0, used by "inverse"
 //! own_range_sigma = 0.03              # >= 0
-//! loss_probability = 0.0              # in [0, 1)
+//! loss_probability = 0.05             # in [0, 1)
 //! max_messages = 0                    # integer >= 0, 0 = no cap
 //! ```
 //! Every table rejects unknown fields. Controller parameters that depend on the
