@@ -54,9 +54,9 @@ impl Bodies {
             let shape = GridShape::covering(lo - m, hi + m, BODY_CELL_M, 4 * self.pos.len().max(64));
             self.grid = Grid::new(shape);
         }
-        let r = self.max_radius;
-        let rr = Vec2::new(r, r);
-        self.grid.rebuild(self.pos.iter().map(|&p| (p - rr, p + rr)));
+        // bodies are indexed by their centres (one cell each, no de-duplication
+        // needed); queries widen their box by the largest radius instead
+        self.grid.rebuild(self.pos.iter().map(|&p| (p, p)));
     }
 
     /// Number of bodies.
@@ -86,10 +86,11 @@ impl Bodies {
         self.max_radius
     }
 
-    /// Calls `f(i)` for each body whose box overlaps `[lo, hi]`.
+    /// Calls `f(i)` for each body whose disc's box may overlap `[lo, hi]` (a superset).
     #[inline]
     pub fn near(&self, lo: Vec2, hi: Vec2, f: impl FnMut(u32)) {
-        self.grid.query(lo, hi, f);
+        let r = Vec2::new(self.max_radius, self.max_radius);
+        self.grid.query(lo - r, hi + r, f);
     }
 
     /// Nearest body hit by the ray `o + s dir` (|dir| = 1), `s <= max_s`, skipping `skip`.
@@ -98,7 +99,7 @@ impl Bodies {
         let lo = Vec2::new(o.x.min(end.x), o.y.min(end.y));
         let hi = Vec2::new(o.x.max(end.x), o.y.max(end.y));
         let mut best: Option<(f64, usize)> = None;
-        self.grid.query(lo, hi, |j| {
+        self.near(lo, hi, |j| {
             let j = j as usize;
             if j != skip
                 && let Some(s) = ray_circle(o, dir, self.pos[j], self.radius[j], max_s)
@@ -112,13 +113,12 @@ impl Bodies {
 
     /// Whether a body other than those in `skip` cuts the segment `p -> q`.
     pub fn blocks(&self, p: Vec2, q: Vec2, skip: [usize; 3]) -> bool {
-        let r = Vec2::new(self.max_radius, self.max_radius);
-        let lo = Vec2::new(p.x.min(q.x), p.y.min(q.y)) - r;
-        let hi = Vec2::new(p.x.max(q.x), p.y.max(q.y)) + r;
+        let lo = Vec2::new(p.x.min(q.x), p.y.min(q.y));
+        let hi = Vec2::new(p.x.max(q.x), p.y.max(q.y));
         let d = q - p;
         let l2 = d.norm2();
         let mut hit = false;
-        self.grid.query(lo, hi, |j| {
+        self.near(lo, hi, |j| {
             let j = j as usize;
             if hit || skip.contains(&j) {
                 return;

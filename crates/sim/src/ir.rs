@@ -19,6 +19,7 @@ use rand_distr::{Distribution, StandardNormal};
 pub struct IrModel {
     params: IrParams,
     max_range_m: f64,
+    reach_m: f64,
     dirs: [Vec2; 8],
 }
 
@@ -27,7 +28,8 @@ impl IrModel {
     pub fn new(params: IrParams) -> Self {
         let max_range_m = params.table.last().map_or(0.0, |t| t.0);
         let dirs = params.angles_rad.map(Vec2::from_angle);
-        IrModel { params, max_range_m, dirs }
+        let reach_m = params.positions.iter().map(|p| p.norm()).fold(0.0, f64::max) + max_range_m;
+        IrModel { params, max_range_m, reach_m, dirs }
     }
 
     /// Farthest distance the table distinguishes, m (Webots: 0.07).
@@ -63,8 +65,7 @@ impl IrModel {
 
     /// Farthest a ray reaches from the robot's centre, m.
     fn reach(&self) -> f64 {
-        let r = self.params.positions.iter().map(|p| p.norm()).fold(0.0, f64::max);
-        r + self.max_range_m
+        self.reach_m
     }
 
     fn distance_in(&self, k: usize, pose: &Pose, near: &IrScratch) -> Option<f64> {
@@ -132,8 +133,7 @@ impl IrScratch {
         let c = pose.position();
         let h = Vec2::new(reach, reach);
         walls.near(c - h, c + h, |_, s| self.segments.push(*s));
-        let hb = Vec2::new(reach + bodies.max_radius(), reach + bodies.max_radius());
-        bodies.near(c - hb, c + hb, |j| {
+        bodies.near(c - h, c + h, |j| {
             let j = j as usize;
             if j != me {
                 self.discs.push((bodies.centre(j), bodies.radius(j)));

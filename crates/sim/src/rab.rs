@@ -257,7 +257,7 @@ impl RabMedium {
         let range = p.range_m;
         let rr = Vec2::new(range, range);
         let k_body = range * p.body_reflectivity * 0.5 * bodies.max_radius();
-        let body_reach = k_body.sqrt() + bodies.max_radius();
+        let body_reach = k_body.sqrt(); // `near` widens by the body radius
         bodies.near(r - rr, r + rr, |si| {
             let si = si as usize;
             if si == me {

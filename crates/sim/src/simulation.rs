@@ -132,8 +132,77 @@ pub struct Simulation {
     max_step_m: f64,
     steps: u64,
     threads: usize,
+    pool: PoolRef,
+    /// Per-step buffers, kept to avoid allocating in the loop.
+    moves: Vec<Move>,
+    conflict: Vec<bool>,
+    scratch_f64: Vec<f64>,
+}
+
+/// A planned move of one robot in one step.
+#[derive(Debug, Clone, Copy, Default)]
+struct Move {
+    from: Vec2,
+    to: Pose,
+    wheels: WheelCommand,
+    blocked: Option<Contact>,
+}
+
+#[cfg(feature = "parallel")]
+type PoolRef = Option<std::sync::Arc<rayon::ThreadPool>>;
+#[cfg(not(feature = "parallel"))]
+type PoolRef = Option<()>;
+
+/// Runs `f(i, &mut items[i])` for every item, on the pool's threads in contiguous
+/// blocks if there is a pool (the order of calls does not matter: each call reads
+/// shared state only and writes its own item).
+fn par_each<T: Send>(pool: &PoolRef, threads: usize, items: &mut [T], f: &(dyn Fn(usize, &mut T) + Sync)) {
     #[cfg(feature = "parallel")]
-    pool: Option<rayon::ThreadPool>,
+    if let Some(pool) = pool {
+        let per = items.len().div_ceil(threads.max(1)).max(1);
+        pool.scope(|scope| {
+            for (b, block) in items.chunks_mut(per).enumerate() {
+                scope.spawn(move |_| {
+                    for (k, it) in block.iter_mut().enumerate() {
+                        f(b * per + k, it);
+                    }
+                });
+            }
+        });
+        return;
+    }
+    let _ = (pool, threads);
+    for (i, it) in items.iter_mut().enumerate() {
+        f(i, it);
+    }
+}
+
+/// [`par_each`] over two slices of equal length.
+fn par_zip<A: Send, B: Send>(
+    pool: &PoolRef,
+    threads: usize,
+    a: &mut [A],
+    b: &mut [B],
+    f: &(dyn Fn(usize, &mut A, &mut B) + Sync),
+) {
+    #[cfg(feature = "parallel")]
+    if let Some(pool) = pool {
+        let per = a.len().div_ceil(threads.max(1)).max(1);
+        pool.scope(|scope| {
+            for (blk, (ba, bb)) in a.chunks_mut(per).zip(b.chunks_mut(per)).enumerate() {
+                scope.spawn(move |_| {
+                    for (k, (x, y)) in ba.iter_mut().zip(bb.iter_mut()).enumerate() {
+                        f(blk * per + k, x, y);
+                    }
+                });
+            }
+        });
+        return;
+    }
+    let _ = (pool, threads);
+    for (i, (x, y)) in a.iter_mut().zip(b.iter_mut()).enumerate() {
+        f(i, x, y);
+    }
 }
 
 impl Simulation {
@@ -236,11 +305,13 @@ impl Simulation {
                 + 1e-3,
             steps: 0,
             threads: 1,
-            #[cfg(feature = "parallel")]
             pool: None,
+            moves: Vec::new(),
+            conflict: Vec::new(),
+            scratch_f64: Vec::new(),
         };
         for i in 0..sim.robots.len() {
-            sim.states[i].clearance_m = sim.clearance(i);
+            sim.states[i].clearance_m = sim.view().clearance(i);
             sim.states[i].touching = sim.states[i].clearance_m < CONTACT_TOLERANCE_M;
         }
         Ok(sim)
@@ -253,7 +324,11 @@ impl Simulation {
         #[cfg(feature = "parallel")]
         {
             self.pool = if self.threads > 1 {
-                rayon::ThreadPoolBuilder::new().num_threads(self.threads).build().ok()
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(self.threads)
+                    .build()
+                    .ok()
+                    .map(std::sync::Arc::new)
             } else {
                 None
             };
@@ -308,39 +383,48 @@ impl Simulation {
             poses: &self.poses,
             dt,
         };
-        let sense = |(i, (agent, state)): (usize, (&mut Agent, &mut RobotState))| {
+        let pool = self.pool.clone();
+        let pool = &pool;
+        par_zip(pool, self.threads, &mut self.agents, &mut self.states, &|i, agent, state| {
             ctx.sense_and_decide(i, agent, state)
-        };
-        #[cfg(feature = "parallel")]
-        if let Some(pool) = &self.pool {
-            // one contiguous block of robots per thread: each robot's result depends
-            // only on the start-of-step state and its own streams
-            let n = self.agents.len();
-            let per = n.div_ceil(self.threads).max(1);
-            let sense = &sense;
-            pool.scope(|scope| {
-                let blocks = self.agents.chunks_mut(per).zip(self.states.chunks_mut(per)).enumerate();
-                for (b, (agents, states)) in blocks {
-                    scope.spawn(move |_| {
-                        for (k, pair) in agents.iter_mut().zip(states.iter_mut()).enumerate() {
-                            sense((b * per + k, pair));
-                        }
-                    });
-                }
-            });
-        } else {
-            self.agents.iter_mut().zip(self.states.iter_mut()).enumerate().for_each(sense);
+        });
+        // 2. plan every move against the start-of-step positions (in parallel), find
+        // the robots whose swept discs meet another's, move the others, then re-plan
+        // the conflicting ones one by one in robot order against the positions so far
+        let n = self.robots.len();
+        let mut moves = std::mem::take(&mut self.moves);
+        let mut conflict = std::mem::take(&mut self.conflict);
+        moves.resize(n, Move::default());
+        conflict.resize(n, false);
+        {
+            let this = self.view();
+            let this = &this;
+            par_each(pool, self.threads, &mut moves, &|i, m| *m = this.plan_move(i, dt));
+            let planned = &moves;
+            par_each(pool, self.threads, &mut conflict, &|i, c| *c = this.conflicts(i, planned));
         }
-        #[cfg(not(feature = "parallel"))]
-        self.agents.iter_mut().zip(self.states.iter_mut()).enumerate().for_each(sense);
-        // 2. commit the moves, in robot order
-        for i in 0..self.robots.len() {
-            self.commit_move(i, dt);
+        for i in 0..n {
+            if !conflict[i] {
+                self.apply_move(i, &moves[i]);
+            }
         }
+        for i in 0..n {
+            if conflict[i] {
+                let m = self.view().plan_move(i, dt);
+                self.apply_move(i, &m);
+            }
+        }
+        self.moves = moves;
+        self.conflict = conflict;
         // 3. contacts and clearances, after everyone moved
-        for i in 0..self.robots.len() {
-            let c = self.clearance(i);
-            let st = &mut self.states[i];
+        let mut clear = std::mem::take(&mut self.scratch_f64);
+        clear.resize(n, 0.0);
+        {
+            let this = self.view();
+            let this = &this;
+            par_each(pool, self.threads, &mut clear, &|i, c| *c = this.clearance(i));
+        }
+        for (st, &c) in self.states.iter_mut().zip(&clear) {
             st.clearance_m = c;
             let touching = st.blocked_by.is_some() || c < CONTACT_TOLERANCE_M;
             if touching && !st.touching {
@@ -348,12 +432,48 @@ impl Simulation {
             }
             st.touching = touching;
         }
+        self.scratch_f64 = clear;
         self.steps += 1;
     }
 
-    /// Moves robot `i` along its arc for `dt`, stopping translation at the first
-    /// contact (a disc may always turn in place).
-    fn commit_move(&mut self, i: usize, dt: f64) {
+    fn view(&self) -> WorldView<'_> {
+        WorldView {
+            robots: &self.robots,
+            states: &self.states,
+            walls: &self.walls,
+            bodies: &self.bodies,
+            poses: &self.poses,
+            radii: &self.radii,
+            max_step_m: self.max_step_m,
+        }
+    }
+
+    fn apply_move(&mut self, i: usize, m: &Move) {
+        self.poses[i] = m.to;
+        let st = &mut self.states[i];
+        st.pose = m.to;
+        st.wheels = m.wheels;
+        st.blocked_by = m.blocked;
+    }
+}
+
+/// The parts of the world that moves and clearances read (everything but the
+/// controllers, which are not shared between threads).
+struct WorldView<'a> {
+    robots: &'a [RobotSpec],
+    states: &'a [RobotState],
+    walls: &'a Walls,
+    bodies: &'a Bodies,
+    poses: &'a [Pose],
+    radii: &'a [f64],
+    max_step_m: f64,
+}
+
+impl WorldView<'_> {
+    /// Plans robot `i`'s move along its arc for `dt` against the walls and the other
+    /// robots where they are now, stopping translation at the first contact (a disc
+    /// may always turn in place). Reads only; [`Self::apply_move`] commits it.
+    fn plan_move(&self, i: usize, dt: f64) -> Move {
         let spec = &self.robots[i];
         let st = self.states[i];
         let (l, r) = actual_wheels(
@@ -399,11 +519,12 @@ impl Simulation {
                 }
             }
         }
-        self.poses[i] = Pose { x: cur.x, y: cur.y, theta: end.theta };
-        let st = &mut self.states[i];
-        st.pose = self.poses[i];
-        st.wheels = WheelCommand { left_rad_s: l, right_rad_s: r };
-        st.blocked_by = blocked;
+        Move {
+            from: start.position(),
+            to: Pose { x: cur.x, y: cur.y, theta: end.theta },
+            wheels: WheelCommand { left_rad_s: l, right_rad_s: r },
+            blocked,
+        }
     }
 
     /// First contact of robot `i`'s disc moving from `a` to `b`: (fraction, outward
@@ -424,7 +545,7 @@ impl Simulation {
         });
         // other robots: the grid holds start-of-step positions; robots move at most
         // a few mm per step, so widen the query by the largest possible move
-        let slack = self.bodies.max_radius() + self.max_step_m;
+        let slack = self.max_step_m;
         self.bodies.near(lo - Vec2::new(slack, slack), hi + Vec2::new(slack, slack), |j| {
             let j = j as usize;
             if j == i {
@@ -441,13 +562,36 @@ impl Simulation {
         best
     }
 
+    /// Whether robot `i`'s planned move meets another robot's planned move (both
+    /// treated as straight over the step: moves are a few mm, bodies cm).
+    fn conflicts(&self, i: usize, planned: &[Move]) -> bool {
+        let m = &planned[i];
+        let rad = self.radii[i];
+        let reach = rad + 2.0 * self.max_step_m;
+        let h = Vec2::new(reach, reach);
+        let mut hit = false;
+        self.bodies.near(m.from - h, m.from + h, |j| {
+            let j = j as usize;
+            if hit || j == i {
+                return;
+            }
+            let o = &planned[j];
+            let a = m.from - o.from;
+            let b = m.to.position() - o.to.position();
+            if sweep_disc_disc(a, b, rad, Vec2::default(), self.radii[j]).is_some() {
+                hit = true;
+            }
+        });
+        hit
+    }
+
     /// Rim-to-nearest-surface distance of robot `i`, m (capped).
     fn clearance(&self, i: usize) -> f64 {
         let p = self.poses[i].position();
         let rad = self.radii[i];
         let h = CLEARANCE_HORIZON_M + rad;
         let mut best = self.walls.clearance(p, h) - rad;
-        let s = h + self.bodies.max_radius() + self.max_step_m;
+        let s = h + self.max_step_m;
         self.bodies.near(p - Vec2::new(s, s), p + Vec2::new(s, s), |j| {
             let j = j as usize;
             if j != i {
