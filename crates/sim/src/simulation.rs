@@ -403,13 +403,13 @@ impl Simulation {
             let planned = &moves;
             par_each(pool, self.threads, &mut conflict, &|i, c| *c = this.conflicts(i, planned));
         }
-        for i in 0..n {
-            if !conflict[i] {
-                self.apply_move(i, &moves[i]);
+        for (i, (m, &c)) in moves.iter().zip(&conflict).enumerate() {
+            if !c {
+                self.apply_move(i, m);
             }
         }
-        for i in 0..n {
-            if conflict[i] {
+        for (i, &c) in conflict.iter().enumerate() {
+            if c {
                 let m = self.view().plan_move(i, dt);
                 self.apply_move(i, &m);
             }
