@@ -146,10 +146,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let result =
                 run_to_dir(&s, &out, opts).with_context(|| format!("running {}", scenario.display()))?;
             println!(
-                "{}: {} steps ({} s simulated); wrote {}",
+                "{}: {} steps ({} s simulated at dt {} s); wrote {}",
                 s.name,
                 result.steps,
-                s.duration_s,
+                result.steps as f64 * s.world.dt_s,
+                s.world.dt_s,
                 out.join("summary.json").display()
             );
             if !no_plots {

@@ -5,6 +5,27 @@
 
 use serde::Deserialize;
 
+/// Exactly `N` numbers (serde's fixed arrays would silently drop extra elements).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Exact<const N: usize>(pub(crate) [f64; N]);
+
+impl<const N: usize> std::ops::Deref for Exact<N> {
+    type Target = [f64; N];
+    fn deref(&self) -> &[f64; N] {
+        &self.0
+    }
+}
+
+impl<'de, const N: usize> Deserialize<'de> for Exact<N> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = Vec::<f64>::deserialize(d)?;
+        let n = v.len();
+        <[f64; N]>::try_from(v)
+            .map(Exact)
+            .map_err(|_| serde::de::Error::custom(format!("expected exactly {N} numbers, got {n}")))
+    }
+}
+
 /// The whole file.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -40,7 +61,7 @@ pub(crate) struct RawArena {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct RawWall {
-    pub(crate) points: Vec<[f64; 2]>,
+    pub(crate) points: Vec<Exact<2>>,
     #[serde(default)]
     pub(crate) closed: bool,
 }
@@ -50,9 +71,9 @@ pub(crate) struct RawWall {
 #[serde(deny_unknown_fields)]
 pub(crate) struct RawRobot {
     pub(crate) name: String,
-    pub(crate) pose: [f64; 3],
+    pub(crate) pose: Exact<3>,
     pub(crate) controller: String,
-    pub(crate) motor_gain: Option<[f64; 2]>,
+    pub(crate) motor_gain: Option<Exact<2>>,
     pub(crate) color: Option<String>,
     pub(crate) body: Option<RawBody>,
     pub(crate) wall_follow: Option<RawWallFollow>,

@@ -508,7 +508,14 @@ fn wrong_type_names_field_and_line() {
 fn wrong_array_length_in_second_robot() {
     let text = edit(BASE, "pose = [0.15, 0.085, 0.0]", "pose = [0.15, 0.085]");
     let e = err(&text, &[]);
-    check_at(&text, &e, "robots.follower.pose", "pose = [0.15", &["invalid length 2"]);
+    check_at(&text, &e, "robots.follower.pose", "pose = [0.15", &["expected exactly 3 numbers, got 2"]);
+}
+
+#[test]
+fn too_long_array_is_an_error_not_truncated() {
+    let text = edit(BASE, "pose = [0.15, 0.085, 0.0]", "pose = [0.15, 0.085, 0.0, 7.0]");
+    let e = err(&text, &[]);
+    check_at(&text, &e, "robots.follower.pose", "pose = [0.15", &["expected exactly 3 numbers, got 4"]);
 }
 
 #[test]

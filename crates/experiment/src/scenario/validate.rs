@@ -185,7 +185,9 @@ pub(crate) fn build(ctx: &Context<'_>, raw: RawScenario, seed: Option<u64>) -> R
         }
         for (j, p) in raw_wall.points.iter().enumerate() {
             if !p.iter().all(|v| v.is_finite()) {
-                return Err(ctx.error(&pp.i(j), format!("coordinates must be finite, got {}", fmt_point(p))));
+                return Err(
+                    ctx.error(&pp.i(j), format!("coordinates must be finite, got {}", fmt_point(&p.0)))
+                );
             }
         }
         let points = raw_wall.points.iter().map(|p| Vec2::new(p[0], p[1])).collect();
@@ -198,11 +200,10 @@ pub(crate) fn build(ctx: &Context<'_>, raw: RawScenario, seed: Option<u64>) -> R
     if raw_robots.is_empty() {
         return Err(ctx.error(&rp, "the scenario has no robots: add at least one [[robots]]"));
     }
-    if raw_robots.len() > usize::from(RobotId::MAX) + 1 {
-        return Err(ctx.error(
-            &rp,
-            format!("at most {} robots, got {}", usize::from(RobotId::MAX) + 1, raw_robots.len()),
-        ));
+    if raw_robots.len() > usize::from(RobotId::MAX) {
+        return Err(
+            ctx.error(&rp, format!("at most {} robots, got {}", usize::from(RobotId::MAX), raw_robots.len()))
+        );
     }
     let names: Vec<&str> = raw_robots.iter().map(|r| r.name.as_str()).collect();
     for (i, name) in names.iter().enumerate() {
@@ -276,10 +277,10 @@ fn robot(
 ) -> Result<(RobotSpec, RobotEntry, Option<usize>)> {
     if !r.pose.iter().all(|v| v.is_finite()) {
         return Err(
-            ctx.error(&p.k("pose"), format!("must be finite [x, y, heading], got {}", fmt_point(&r.pose)))
+            ctx.error(&p.k("pose"), format!("must be finite [x, y, heading], got {}", fmt_point(&r.pose.0)))
         );
     }
-    let motor_gain = r.motor_gain.unwrap_or([1.0, 1.0]);
+    let motor_gain = r.motor_gain.map_or([1.0, 1.0], |g| g.0);
     if !motor_gain.iter().all(|g| g.is_finite() && *g > 0.0) {
         return Err(ctx.error(
             &p.k("motor_gain"),
