@@ -6,6 +6,10 @@
 //! `assets/LICENSE-DejaVu.txt`), so plotting never depends on the fonts of the machine. SVG files name
 //! the generic `sans-serif` family and are rendered with whatever sans-serif font the viewer has.
 //!
+//! PNGs are rendered by plotters' bitmap backend, except for lines wider than a pixel (paths, walls,
+//! heading ticks), which this module rasterises itself: plotters' own wide-line fill breaks up long
+//! paths. SVGs keep plotters' polylines.
+//!
 //! Every writer renders the whole picture first, writes it to a temporary file in the directory of the
 //! output and renames it into place, so a failure never leaves a half-written plot behind. The output
 //! directory must exist.
@@ -84,9 +88,13 @@ pub struct PlotRobot<'a> {
     /// Positions of its reference point over time, world frame, metres. Non-finite points break the
     /// line.
     pub path: &'a [[f64; 2]],
-    /// Start pose: x, y in metres, heading theta in radians.
+    /// Start pose: x, y in metres, heading theta in radians. Drawn as a hollow circle (paths under it
+    /// keep their colours) with a heading tick from its centre out past the rim; not drawn unless all
+    /// three are finite.
     pub start: [f64; 3],
-    /// End pose: x, y in metres, heading theta in radians.
+    /// End pose: x, y in metres, heading theta in radians. Drawn as a filled circle with a heading
+    /// tick, white inside the circle and in the robot's colour past the rim; not drawn unless all
+    /// three are finite.
     pub end: [f64; 3],
     /// Body radius, metres (the pose circles are drawn at this size).
     pub radius_m: f64,
@@ -365,6 +373,118 @@ where
 }
 
 // ---------------------------------------------------------------------------------------------------
+// Strokes
+
+/// A backend the plots are drawn on, and who strokes its lines wider than a pixel.
+///
+/// plotters strokes a wide polyline on a bitmap by turning all of it into one outline polygon and
+/// filling that with its own scanline filler, which sweeps along the longer side of the polygon's
+/// bounding box, drops the edges parallel to its sweep lines and pairs the remaining crossings in
+/// order. That is fine for a short straight line but not for a long robot path: in a path wider than
+/// tall the nearly vertical stretches came out as dots and dashes, and stretches that a later lap runs
+/// over as pairs of hairlines. So on bitmaps such lines are rasterised here ([`stroke_coverage`]); SVG
+/// keeps plotters' `<polyline>`, which the viewer strokes.
+trait Canvas: DrawingBackend {
+    /// Whether [`stroke`] rasterises lines wider than a pixel itself instead of asking plotters.
+    const RASTER: bool;
+}
+
+impl Canvas for SVGBackend<'_> {
+    const RASTER: bool = false;
+}
+
+impl Canvas for BitMapBackend<'_> {
+    const RASTER: bool = true;
+}
+
+/// Draws a polyline `width` pixels wide through `points` (coordinates of `area`) in colour `c`. On
+/// bitmaps a line wider than a pixel gets round joins and caps and an anti-aliased edge; hairlines
+/// and vector output are plotters' own paths.
+fn stroke<DB: Canvas, CT: CoordTranslate>(
+    area: &DrawingArea<DB, CT>,
+    points: Vec<CT::From>,
+    c: RGBColor,
+    width: u32,
+) -> Result<(), PlotError> {
+    if !DB::RASTER || width <= 1 {
+        return area.draw(&PathElement::new(points, c.stroke_width(width))).map_err(draw_err);
+    }
+    let base = area.get_base_pixel();
+    let px: Vec<(f64, f64)> = points
+        .iter()
+        .map(|p| {
+            let (x, y) = area.map_coordinate(p);
+            (f64::from(x) - f64::from(base.0), f64::from(y) - f64::from(base.1))
+        })
+        .collect();
+    let flat = area.strip_coord_spec();
+    for (x, y, cover) in stroke_coverage(&px, f64::from(width), area.dim_in_pixel()) {
+        flat.draw_pixel((x, y), &c.mix(cover)).map_err(draw_err)?;
+    }
+    Ok(())
+}
+
+/// The pixels that a polyline `width` pixels wide through `points` covers, with round joins and caps,
+/// inside an image of `size` pixels: (x, y, coverage in 0..=1), each pixel once.
+///
+/// Points are continuous image coordinates, as in SVG: pixel (x, y) spans x..x+1 × y..y+1, so a line
+/// of even width along integer coordinates covers whole pixels. Coverage is estimated from the
+/// distance of a pixel's centre to the nearest segment (1 up to half the width less half a pixel,
+/// 0 from half the width plus half a pixel on). Where segments overlap a pixel takes the largest
+/// value, so overlaps and the many short segments of a decimated path neither thicken nor darken it.
+/// Fewer than two points draw nothing, as in SVG.
+fn stroke_coverage(points: &[(f64, f64)], width: f64, size: (u32, u32)) -> Vec<(i32, i32, f64)> {
+    let reach = width / 2.0 + 0.5;
+    let finite = points.iter().all(|p| p.0.is_finite() && p.1.is_finite());
+    if points.len() < 2 || !finite || width.is_nan() || width <= 0.0 || size.0 == 0 || size.1 == 0 {
+        return Vec::new();
+    }
+    // Pixel index range of [lo, hi] grown by the reach, clipped to 0..n.
+    let clip = |lo: f64, hi: f64, n: u32| {
+        let last = f64::from(n) - 1.0;
+        ((lo - reach).floor().clamp(0.0, last) as usize, (hi + reach).floor().clamp(0.0, last) as usize)
+    };
+    let span = |f: fn(&(f64, f64)) -> f64| {
+        points.iter().map(f).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)))
+    };
+    let ((x_lo, x_hi), (y_lo, y_hi)) = (span(|p| p.0), span(|p| p.1));
+    let (gx0, gx1) = clip(x_lo, x_hi, size.0);
+    let (gy0, gy1) = clip(y_lo, y_hi, size.1);
+    let gw = gx1 - gx0 + 1;
+    let mut cover = vec![0f32; gw * (gy1 - gy0 + 1)];
+    for seg in points.windows(2) {
+        let (a, b) = (seg[0], seg[1]);
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let len2 = dx * dx + dy * dy;
+        let (i0, i1) = clip(a.0.min(b.0), a.0.max(b.0), size.0);
+        let (j0, j1) = clip(a.1.min(b.1), a.1.max(b.1), size.1);
+        for j in j0..=j1 {
+            let cy = j as f64 + 0.5;
+            for i in i0..=i1 {
+                let cx = i as f64 + 0.5;
+                let t = if len2 > 0.0 {
+                    (((cx - a.0) * dx + (cy - a.1) * dy) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let d = (a.0 + t * dx - cx).hypot(a.1 + t * dy - cy);
+                let c = (reach - d).clamp(0.0, 1.0) as f32;
+                let k = (j - gy0) * gw + (i - gx0);
+                if c > cover[k] {
+                    cover[k] = c;
+                }
+            }
+        }
+    }
+    cover
+        .iter()
+        .enumerate()
+        .filter(|&(_, &c)| c > 0.0)
+        .map(|(k, &c)| ((gx0 + k % gw) as i32, (gy0 + k / gw) as i32, f64::from(c)))
+        .collect()
+}
+
+// ---------------------------------------------------------------------------------------------------
 // Axes helpers
 
 /// A closed interval that grows to hold finite values.
@@ -528,7 +648,7 @@ enum LegendKey {
 }
 
 /// Draws the legend entries from the top of `area`, starting `top` pixels down.
-fn draw_legend<DB: DrawingBackend>(
+fn draw_legend<DB: Canvas>(
     area: &DrawingArea<DB, Shift>,
     top: i32,
     entries: &[(LegendKey, &str)],
@@ -542,36 +662,27 @@ fn draw_legend<DB: DrawingBackend>(
         let mid = (x0 + 18, y);
         match key {
             LegendKey::Robot(c) => {
-                area.draw(&PathElement::new(vec![(x0, y), (x0 + 36, y)], c.stroke_width(2)))
-                    .map_err(draw_err)?;
+                stroke(area, vec![(x0, y), (x0 + 36, y)], *c, 2)?;
                 area.draw(&Circle::new(mid, 4, c.filled())).map_err(draw_err)?;
             }
             LegendKey::Line(c) => {
-                area.draw(&PathElement::new(vec![(x0, y), (x0 + 36, y)], c.stroke_width(2)))
-                    .map_err(draw_err)?;
-                area.draw(&PathElement::new(vec![(mid.0, y - 8), (mid.0, y + 8)], c.stroke_width(1)))
-                    .map_err(draw_err)?;
+                stroke(area, vec![(x0, y), (x0 + 36, y)], *c, 2)?;
+                stroke(area, vec![(mid.0, y - 8), (mid.0, y + 8)], *c, 1)?;
                 area.draw(&Circle::new(mid, 4, c.filled())).map_err(draw_err)?;
             }
             LegendKey::Bar(c) => {
                 area.draw(&Rectangle::new([(x0 + 8, y - 8), (x0 + 28, y + 8)], c.filled()))
                     .map_err(draw_err)?;
             }
-            LegendKey::Wall => {
-                area.draw(&PathElement::new(vec![(x0, y), (x0 + 36, y)], WALL_COLOR.stroke_width(4)))
-                    .map_err(draw_err)?;
-            }
+            LegendKey::Wall => stroke(area, vec![(x0, y), (x0 + 36, y)], WALL_COLOR, 4)?,
             LegendKey::Start => {
                 area.draw(&Circle::new(mid, 8, NEUTRAL.stroke_width(2))).map_err(draw_err)?;
-                area.draw(&PathElement::new(vec![mid, (mid.0 + 13, y)], NEUTRAL.stroke_width(2)))
-                    .map_err(draw_err)?;
+                stroke(area, vec![mid, (mid.0 + 13, y)], NEUTRAL, 2)?;
             }
             LegendKey::End => {
                 area.draw(&Circle::new(mid, 8, NEUTRAL.filled())).map_err(draw_err)?;
-                area.draw(&PathElement::new(vec![mid, (mid.0 + 8, y)], WHITE.stroke_width(2)))
-                    .map_err(draw_err)?;
-                area.draw(&PathElement::new(vec![(mid.0 + 8, y), (mid.0 + 13, y)], NEUTRAL.stroke_width(2)))
-                    .map_err(draw_err)?;
+                stroke(area, vec![mid, (mid.0 + 8, y)], WHITE, 2)?;
+                stroke(area, vec![(mid.0 + 8, y), (mid.0 + 13, y)], NEUTRAL, 2)?;
             }
         }
         area.draw_text(label, &text_style, (text_x, y)).map_err(draw_err)?;
@@ -699,7 +810,7 @@ fn decimate(path: &[[f64; 2]], min_step: f64) -> Vec<Vec<(f64, f64)>> {
     runs
 }
 
-fn draw_trajectory<DB: DrawingBackend>(
+fn draw_trajectory<DB: Canvas>(
     root: &DrawingArea<DB, Shift>,
     plot: &TrajectoryPlot,
     layout: &TrajLayout,
@@ -730,7 +841,8 @@ fn draw_trajectory<DB: DrawingBackend>(
         .draw()
         .map_err(draw_err)?;
 
-    let (plot_w, _) = chart.plotting_area().dim_in_pixel();
+    let area = chart.plotting_area();
+    let (plot_w, _) = area.dim_in_pixel();
     let px_per_m = plot_w as f64 / x.len();
 
     for (wall, closed) in plot.walls {
@@ -739,55 +851,48 @@ fn draw_trajectory<DB: DrawingBackend>(
             pts.push(pts[0]);
         }
         for run in decimate(&pts, 0.0) {
-            chart
-                .draw_series(std::iter::once(PathElement::new(run, WALL_COLOR.stroke_width(4))))
-                .map_err(draw_err)?;
+            stroke(area, run, WALL_COLOR, 4)?;
         }
     }
 
     let min_step = DECIMATE_M.max(0.5 / px_per_m);
     for r in plot.robots {
-        let c = r.color.plotters();
-        let runs = decimate(r.path, min_step);
-        chart
-            .draw_series(runs.into_iter().map(|run| PathElement::new(run, c.stroke_width(2))))
-            .map_err(draw_err)?;
+        for run in decimate(r.path, min_step) {
+            stroke(area, run, r.color.plotters(), 2)?;
+        }
     }
 
     for r in plot.robots {
         let c = r.color.plotters();
         let radius = if r.radius_m.is_finite() { r.radius_m.max(0.0) } else { 0.0 };
         let r_px = (radius * px_per_m).max(MIN_BODY_PX);
+        // A heading tick of the pose from `from` to `to` pixels off its centre, image coordinates
+        // (the ticks are drawn on `root`, whose coordinates are those of the image).
         let tick = |pose: [f64; 3], from: f64, to: f64| {
+            let at = area.map_coordinate(&(pose[0], pose[1]));
             let (s, co) = pose[2].sin_cos();
             let a = (co * from).round() as i32;
             let b = (-s * from).round() as i32;
             let e = (co * to).round() as i32;
             let f = (-s * to).round() as i32;
-            vec![(a, b), (e, f)]
+            vec![(at.0 + a, at.1 + b), (at.0 + e, at.1 + f)]
         };
         let finite = |p: [f64; 3]| p.iter().all(|v| v.is_finite());
+        // Start: a hollow circle (paths inside it keep their colours) with a tick from the centre out
+        // past the rim.
         if finite(r.start) {
             let at = (r.start[0], r.start[1]);
-            chart
-                .draw_series(std::iter::once(
-                    EmptyElement::at(at)
-                        + Circle::new((0, 0), r_px.round() as i32, WHITE.mix(0.6).filled())
-                        + Circle::new((0, 0), r_px.round() as i32, c.stroke_width(2))
-                        + PathElement::new(tick(r.start, 0.0, r_px * 1.6), c.stroke_width(2)),
-                ))
+            area.draw(&(EmptyElement::at(at) + Circle::new((0, 0), r_px.round() as i32, c.stroke_width(2))))
                 .map_err(draw_err)?;
+            stroke(root, tick(r.start, 0.0, r_px * 1.6), c, 2)?;
         }
+        // End: a filled circle with a tick, white inside it and in the colour outside.
         if finite(r.end) {
             let at = (r.end[0], r.end[1]);
-            chart
-                .draw_series(std::iter::once(
-                    EmptyElement::at(at)
-                        + Circle::new((0, 0), r_px.round() as i32, c.filled())
-                        + PathElement::new(tick(r.end, 0.0, r_px), WHITE.stroke_width(2))
-                        + PathElement::new(tick(r.end, r_px, r_px * 1.6), c.stroke_width(2)),
-                ))
+            area.draw(&(EmptyElement::at(at) + Circle::new((0, 0), r_px.round() as i32, c.filled())))
                 .map_err(draw_err)?;
+            stroke(root, tick(r.end, 0.0, r_px), WHITE, 2)?;
+            stroke(root, tick(r.end, r_px, r_px * 1.6), c, 2)?;
         }
     }
 
@@ -806,11 +911,7 @@ fn draw_trajectory<DB: DrawingBackend>(
 // ---------------------------------------------------------------------------------------------------
 // x–y chart
 
-fn draw_xy<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    plot: &XyPlot,
-    legend: u32,
-) -> Result<(), PlotError> {
+fn draw_xy<DB: Canvas>(root: &DrawingArea<DB, Shift>, plot: &XyPlot, legend: u32) -> Result<(), PlotError> {
     let body = titled(root, plot.title)?;
     let (w, _) = body.dim_in_pixel();
     let (chart_area, legend_area) = body.split_horizontally(w - legend);
@@ -869,11 +970,9 @@ fn draw_xy<DB: DrawingBackend>(
                 runs.push(Vec::new());
             }
         }
-        chart
-            .draw_series(
-                runs.iter().filter(|r| r.len() > 1).map(|r| PathElement::new(r.clone(), c.stroke_width(2))),
-            )
-            .map_err(draw_err)?;
+        for run in runs.iter().filter(|r| r.len() > 1) {
+            stroke(chart.plotting_area(), run.clone(), c, 2)?;
+        }
         chart.draw_series(runs.iter().flatten().map(|&p| Circle::new(p, 4, c.filled()))).map_err(draw_err)?;
     }
 
@@ -896,7 +995,7 @@ fn error_bar(x: f64, lo: f64, hi: f64, c: RGBColor, cap: f64) -> [PathElement<(f
 // ---------------------------------------------------------------------------------------------------
 // Bar chart
 
-fn draw_bars<DB: DrawingBackend>(
+fn draw_bars<DB: Canvas>(
     root: &DrawingArea<DB, Shift>,
     plot: &BarPlot,
     legend: u32,
@@ -1255,5 +1354,193 @@ mod tests {
         assert!(runs[0].len() <= 102, "{}", runs[0].len());
         let gap = [[0.0, 0.0], [1.0, 0.0], [f64::INFINITY, 0.0], [2.0, 0.0], [3.0, 0.0]];
         assert_eq!(decimate(&gap, 1e-3).len(), 2);
+    }
+
+    /// Renders `plot` as a PNG through [`trajectory_png`] and decodes it: width, height and RGB bytes.
+    fn render_png(plot: &TrajectoryPlot, tag: &str) -> (usize, usize, Vec<u8>) {
+        let dir = TempDir::new(tag);
+        let out = dir.0.join(format!("{tag}.png"));
+        trajectory_png(plot, &out).unwrap();
+        let decoder = png::Decoder::new(std::io::Cursor::new(fs::read(&out).unwrap()));
+        let mut reader = decoder.read_info().unwrap();
+        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        assert_eq!((info.color_type, info.bit_depth), (png::ColorType::Rgb, png::BitDepth::Eight));
+        buf.truncate(info.buffer_size());
+        (info.width as usize, info.height as usize, buf)
+    }
+
+    /// Pixels of exactly colour `c` left of column `x_end` (so not in the legend), as (x, y).
+    fn pixels_of(img: &(usize, usize, Vec<u8>), c: Rgb, x_end: usize) -> Vec<(usize, usize)> {
+        let (w, h, rgb) = img;
+        let mut found = Vec::new();
+        for y in 0..*h {
+            for x in 0..x_end.min(*w) {
+                let k = (y * w + x) * 3;
+                if rgb[k..k + 3] == [c.0, c.1, c.2] {
+                    found.push((x, y));
+                }
+            }
+        }
+        found
+    }
+
+    /// Asserts that the values cover every integer between their minimum and maximum; returns both.
+    fn assert_no_gaps(values: impl Iterator<Item = usize>, what: &str) -> (usize, usize) {
+        let mut v: Vec<usize> = values.collect();
+        v.sort_unstable();
+        v.dedup();
+        assert!(!v.is_empty(), "no {what} at all");
+        let missing: Vec<usize> = (v[0]..=v[v.len() - 1]).filter(|i| v.binary_search(i).is_err()).collect();
+        assert!(
+            missing.is_empty(),
+            "{} {what} of {}..={} lack the colour: {missing:?}",
+            missing.len(),
+            v[0],
+            v[v.len() - 1]
+        );
+        (v[0], v[v.len() - 1])
+    }
+
+    #[test]
+    fn plot_stroke_coverage_is_solid() {
+        // A vertical 2-px line along x = 10 covers columns 9 and 10 fully on every row it spans,
+        // whatever the number of (here partly zero-length) segments it is made of.
+        let line = [(10.0, 2.0), (10.0, 2.0), (10.0, 3.0), (10.0, 20.0), (10.0, 40.0)];
+        let px = stroke_coverage(&line, 2.0, (30, 50));
+        for y in 2..40 {
+            let full: Vec<i32> = px.iter().filter(|p| p.1 == y && p.2 == 1.0).map(|p| p.0).collect();
+            assert_eq!(full, [9, 10], "row {y}");
+        }
+        assert!(px.iter().all(|p| (8..=11).contains(&p.0) && (0..=42).contains(&p.1)), "{px:?}");
+        // Every pixel once, however often the path runs over it; clipped to the image.
+        let zigzag = [(-5.0, 5.0), (25.0, 5.0), (-5.0, 5.5), (25.0, 6.0), (12.0, -9.0)];
+        let px = stroke_coverage(&zigzag, 4.0, (20, 12));
+        let mut at: Vec<(i32, i32)> = px.iter().map(|p| (p.0, p.1)).collect();
+        at.sort_unstable();
+        at.dedup();
+        assert_eq!(at.len(), px.len());
+        assert!(
+            px.iter().all(|p| (0..20).contains(&p.0) && (0..12).contains(&p.1) && p.2 > 0.0 && p.2 <= 1.0)
+        );
+        // Steep diagonal: some pixel of every row is fully covered.
+        let px = stroke_coverage(&[(3.0, 0.0), (13.0, 47.0)], 2.0, (20, 50));
+        for y in 1..46 {
+            assert!(px.iter().any(|p| p.1 == y && p.2 == 1.0), "row {y}");
+        }
+        assert!(stroke_coverage(&[(1.0, 1.0)], 2.0, (5, 5)).is_empty());
+        assert!(stroke_coverage(&line, 2.0, (0, 0)).is_empty());
+    }
+
+    /// Pixel position of world point `p` in a trajectory plot of this layout.
+    fn world_px(layout: &TrajLayout, p: [f64; 2]) -> (f64, f64) {
+        let pw = layout.size.0 - Y_LABEL_AREA - 2 * MARGIN - layout.legend;
+        let px_per_m = pw as f64 / layout.x.len();
+        let x0 = (MARGIN + Y_LABEL_AREA) as f64;
+        let y0 = (TITLE_H + MARGIN) as f64;
+        (x0 + (p[0] - layout.x.lo) * px_per_m, y0 + (layout.y.hi - p[1]) * px_per_m)
+    }
+
+    #[test]
+    fn plot_png_steep_path_is_continuous() {
+        // One and a half laps round a 1 m × 0.7 m rectangle in steps of 2.5 mm, wandering sideways by
+        // a pixel or two, like a wall follower. plotters filled such a 2-px path as one polygon, swept
+        // column by column because the path is wider than tall: the near-vertical legs came out as
+        // dots and dashes (and the rest as double hairlines where the laps overlap).
+        let color = Rgb(230, 20, 160);
+        let corners: [[f64; 2]; 4] = [[0.1, 0.1], [1.1, 0.1], [1.1, 0.8], [0.1, 0.8]];
+        let perimeter = 2.0 * (1.0 + 0.7);
+        let path: Vec<[f64; 2]> = (0..(1.5 * perimeter / 0.0025) as usize)
+            .map(|i| {
+                let s = i as f64 * 0.0025;
+                let mut rest = s % perimeter;
+                let mut k = 0;
+                loop {
+                    let (a, b) = (corners[k], corners[(k + 1) % 4]);
+                    let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+                    if rest <= len || k == 3 {
+                        let f = rest / len;
+                        let (tx, ty) = ((b[0] - a[0]) / len, (b[1] - a[1]) / len);
+                        let side = 0.0015 * (s * 9.0).sin() + 0.0004 * ((i * 7919 % 13) as f64 / 13.0 - 0.5);
+                        break [a[0] + (b[0] - a[0]) * f - ty * side, a[1] + (b[1] - a[1]) * f + tx * side];
+                    }
+                    rest -= len;
+                    k += 1;
+                }
+            })
+            .collect();
+        let robot = PlotRobot {
+            name: "loop",
+            color,
+            path: &path,
+            start: [f64::NAN; 3],
+            end: [f64::NAN; 3],
+            radius_m: 0.04,
+        };
+        let robots = [robot];
+        let plot = TrajectoryPlot { title: "loop", walls: &[], robots: &robots };
+        let layout = TrajLayout::new(&plot).unwrap();
+        let img = render_png(&plot, "steep");
+        assert_eq!((img.0, img.1), (layout.size.0 as usize, layout.size.1 as usize));
+        let px = pixels_of(&img, color, img.0 - layout.legend as usize);
+        // Every pixel row along the vertical sides, and every column along the horizontal ones, holds
+        // the colour within a few pixels of the side (corners excluded).
+        let band = 6.0;
+        for (a, b) in [
+            (corners[0], corners[3]),
+            (corners[1], corners[2]),
+            (corners[0], corners[1]),
+            (corners[3], corners[2]),
+        ] {
+            let (pa, pb) = (world_px(&layout, a), world_px(&layout, b));
+            let vertical = a[0] == b[0];
+            let (lo, hi) =
+                if vertical { (pa.1.min(pb.1), pa.1.max(pb.1)) } else { (pa.0.min(pb.0), pa.0.max(pb.0)) };
+            let (lo, hi) = ((lo + band) as usize, (hi - band) as usize);
+            let across = if vertical { pa.0 } else { pa.1 };
+            let near: Vec<usize> = px
+                .iter()
+                .filter(|p| {
+                    let (along, off) = if vertical { (p.1, p.0) } else { (p.0, p.1) };
+                    (lo..=hi).contains(&along) && (off as f64 - across).abs() <= band
+                })
+                .map(|p| if vertical { p.1 } else { p.0 })
+                .collect();
+            let what = if vertical { "rows of a vertical side" } else { "columns of a horizontal side" };
+            assert_eq!(assert_no_gaps(near.into_iter(), what), (lo, hi), "{what}");
+        }
+    }
+
+    #[test]
+    fn plot_png_start_marker_is_hollow() {
+        // A start pose in the middle of a horizontal path, heading up: inside the hollow start circle
+        // the path keeps its own colour (a translucent white fill used to wash it out to a pastel).
+        let color = Rgb(214, 39, 40);
+        let path: Vec<[f64; 2]> = (0..=100).map(|i| [i as f64 * 0.01, 0.0]).collect();
+        let robot = PlotRobot {
+            name: "r",
+            color,
+            path: &path,
+            start: [0.5, 0.0, std::f64::consts::FRAC_PI_2],
+            end: [f64::NAN; 3],
+            radius_m: 0.05,
+        };
+        let robots = [robot];
+        let plot = TrajectoryPlot { title: "hollow", walls: &[], robots: &robots };
+        let layout = TrajLayout::new(&plot).unwrap();
+        let img = render_png(&plot, "hollow");
+        let px = pixels_of(&img, color, img.0 - layout.legend as usize);
+        // The rows of the path are the two with the most pixels of its colour.
+        let mut per_row = std::collections::BTreeMap::<usize, usize>::new();
+        for p in &px {
+            *per_row.entry(p.1).or_default() += 1;
+        }
+        let mut rows: Vec<(usize, usize)> = per_row.into_iter().map(|(y, n)| (n, y)).collect();
+        rows.sort_unstable();
+        let path_rows: Vec<usize> = rows.iter().rev().take(2).map(|r| r.1).collect();
+        let on_path = px.iter().filter(|p| path_rows.contains(&p.1));
+        let (left, right) = assert_no_gaps(on_path.map(|p| p.0), "columns of the path");
+        let px_per_m = (layout.size.0 - Y_LABEL_AREA - 2 * MARGIN - layout.legend) as f64 / layout.x.len();
+        assert!((right - left) as f64 > 0.95 * px_per_m, "path spans columns {left}..={right}");
     }
 }

@@ -1,0 +1,163 @@
+//! Determinism: the same world and seed give bit-identical states whatever the
+//! number of threads; another seed gives another run.
+
+use crate::common::*;
+use std::f64::consts::PI;
+use wallfollow_control::{Braitenberg, BraitenbergParams, WallFollow, WallFollowParams};
+use wallfollow_sim::{Pose, Provenance, RobotSpec, Simulation, WorldSpec};
+
+/// SplitMix64 (benchmark.md: headings from SplitMix64 seeded with 42).
+fn splitmix64(state: &mut u64) -> u64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The benchmark's layout (benchmark.md): a square grid with 0.25 m spacing in a
+/// walled square, headings from SplitMix64(42).
+fn benchmark_world(n: usize, seed: u64) -> WorldSpec {
+    let k = (n as f64).sqrt().ceil() as usize;
+    let side = 0.25 * k as f64 + 0.25;
+    let mut s = 42u64;
+    let robots: Vec<RobotSpec> = (0..n)
+        .map(|i| {
+            let heading = (splitmix64(&mut s) >> 11) as f64 * 2f64.powi(-53) * 2.0 * PI;
+            let (x, y) = (((i % k) + 1) as f64 * 0.25, ((i / k) + 1) as f64 * 0.25);
+            robot(&format!("e{i}"), Pose::new(x, y, heading))
+        })
+        .collect();
+    // default (noisy) IR and R&B, with reflections, own returns and losses
+    world(vec![rect(0.0, 0.0, side, side)], robots, 0.1, seed)
+}
+
+#[test]
+fn the_layout_matches_the_benchmark() {
+    let w = benchmark_world(10, 0);
+    assert_eq!(w.robots[0].pose, Pose::new(0.25, 0.25, 4.659389550619531));
+    assert_eq!(w.robots[1].pose, Pose::new(0.5, 0.25, 1.0047466309895796));
+    assert_eq!(w.walls[0].points[2], v(1.25, 1.25));
+}
+
+/// Everything observable after a step, as bits.
+fn fingerprint(sim: &Simulation) -> Vec<u64> {
+    let mut out = Vec::new();
+    for (i, s) in sim.states().iter().enumerate() {
+        let f = [
+            s.pose.x,
+            s.pose.y,
+            s.pose.theta,
+            s.wheels.left_rad_s,
+            s.wheels.right_rad_s,
+            s.decision.wheels.left_rad_s,
+            s.decision.wheels.right_rad_s,
+            s.clearance_m,
+        ];
+        out.extend(f.iter().map(|x| x.to_bits()));
+        out.extend(s.ir_raw.iter().map(|&r| u64::from(r)));
+        out.extend([s.touching as u64, s.contacts, s.decision.steered_to.map_or(u64::MAX, |k| k as u64)]);
+        for d in sim.detections(i) {
+            out.extend(
+                [d.reading.bearing_rad, d.reading.range_m, d.true_bearing_rad, d.path_m].map(f64::to_bits),
+            );
+            out.push(u64::from(d.reading.sender));
+            out.push(match d.provenance {
+                Provenance::Direct => 1 << 40,
+                Provenance::Wall(id) => (2 << 40) | (u64::from(id.wall) << 16) | u64::from(id.segment),
+                Provenance::Corner(id) => (3 << 40) | (u64::from(id.wall) << 16) | u64::from(id.segment),
+                Provenance::Body(j) => (4 << 40) | u64::from(j),
+            });
+        }
+    }
+    out
+}
+
+/// Runs `steps` steps on `threads` threads; the fingerprint after every step, and
+/// the simulation at the end.
+fn run_sim(spec: &WorldSpec, threads: usize, steps: usize) -> (Vec<Vec<u64>>, Simulation) {
+    let mut sim = Simulation::new(spec, braitenbergs(spec)).unwrap();
+    sim.set_threads(threads);
+    let fps = (0..steps)
+        .map(|_| {
+            sim.step();
+            fingerprint(&sim)
+        })
+        .collect();
+    (fps, sim)
+}
+
+fn run(spec: &WorldSpec, threads: usize, steps: usize) -> Vec<Vec<u64>> {
+    run_sim(spec, threads, steps).0
+}
+
+fn first_difference(a: &[Vec<u64>], b: &[Vec<u64>]) -> Option<usize> {
+    a.iter().zip(b).position(|(x, y)| x != y)
+}
+
+#[test]
+fn two_hundred_braitenberg_robots_are_bit_identical_on_1_2_and_3_threads() {
+    let spec = benchmark_world(200, 11);
+    let steps = 60;
+    let (one, sim) = run_sim(&spec, 1, steps);
+    // something happens: robots see walls and each other, R&B delivers messages
+    let last = one.last().unwrap();
+    assert!(last.len() > 200 * 20, "R&B detections are part of the fingerprint: {}", last.len());
+    let contacts: u64 = sim.states().iter().map(|s| s.contacts).sum();
+    let near = sim.states().iter().filter(|s| s.ir_raw.iter().any(|&r| r > 300)).count();
+    eprintln!("200 robots, {steps} steps: {contacts} contacts, {near} robots seeing an obstacle");
+    assert!(near > 0);
+    for threads in [2, 3] {
+        let other = run(&spec, threads, steps);
+        assert_eq!(first_difference(&one, &other), None, "1 thread vs {threads}: first step that differs");
+    }
+}
+
+#[test]
+fn same_seed_same_run_other_seed_other_run() {
+    let spec = benchmark_world(30, 5);
+    let a = run(&spec, 1, 60);
+    let b = run(&spec, 1, 60);
+    assert_eq!(first_difference(&a, &b), None);
+    let other = WorldSpec { seed: 6, ..spec.clone() };
+    let c = run(&other, 1, 60);
+    assert_ne!(a[0], c[0], "another seed draws other sensor noise from the first step");
+    let (pa, pc): (Vec<Pose>, Vec<Pose>) = {
+        let mut sa = Simulation::new(&spec, braitenbergs(&spec)).unwrap();
+        let mut sc = Simulation::new(&other, braitenbergs(&other)).unwrap();
+        for _ in 0..60 {
+            sa.step();
+            sc.step();
+        }
+        (sa.states().iter().map(|s| s.pose).collect(), sc.states().iter().map(|s| s.pose).collect())
+    };
+    assert_ne!(pa, pc, "another seed moves the robots differently");
+}
+
+fn braitenbergs(spec: &WorldSpec) -> Vec<wallfollow_sim::BoxedController> {
+    spec.robots.iter().map(|_| boxed(Braitenberg::new(BraitenbergParams::default()))).collect()
+}
+
+/// Wall followers use R&B (own returns, shuffled deliveries, losses): also identical
+/// across thread counts, and the stepping does not depend on how the simulation was
+/// split into calls.
+#[test]
+fn wall_followers_with_rab_are_bit_identical_across_threads() {
+    let base = benchmark_world(100, 9);
+    let make = || -> Vec<wallfollow_sim::BoxedController> {
+        base.robots.iter().map(|_| boxed(WallFollow::new(WallFollowParams::default()))).collect()
+    };
+    let mut runs = Vec::new();
+    for threads in [1, 2, 3] {
+        let mut sim = Simulation::new(&base, make()).unwrap();
+        sim.set_threads(threads);
+        let mut fp = Vec::new();
+        for _ in 0..30 {
+            sim.step();
+            fp.push(fingerprint(&sim));
+        }
+        runs.push(fp);
+    }
+    assert_eq!(first_difference(&runs[0], &runs[1]), None, "1 vs 2 threads");
+    assert_eq!(first_difference(&runs[0], &runs[2]), None, "1 vs 3 threads");
+}

@@ -1,0 +1,9 @@
+//! Integration tests of the simulator: no tunnelling, mirror symmetry, determinism,
+//! the paper's wall follower at corners, and the leader disturbed by a follower.
+
+mod common;
+mod corners;
+mod determinism;
+mod leader;
+mod symmetry;
+mod tunnelling;
