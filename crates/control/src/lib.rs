@@ -16,11 +16,14 @@
 
 pub mod braitenberg;
 pub mod math;
+pub mod path;
 pub mod track;
+pub mod tracker;
 pub mod wall_follow;
 
 pub use braitenberg::{Braitenberg, BraitenbergParams};
-pub use track::{MirrorFilter, Track, TrackParams};
+pub use track::{MirrorFilter, Track, TrackMode, TrackParams};
+pub use tracker::{OdomPose, Tracker, TrackerParams};
 pub use wall_follow::{Side, WallFollow, WallFollowParams};
 
 /// Number of IR proximity sensors on the e-puck (ps0 front-right ... ps7 front-left,

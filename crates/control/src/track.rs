@@ -17,10 +17,30 @@
 //! it stops advancing and turns on the spot toward the side where it last saw the
 //! target, at [`TrackParams::search_turn_rad_s`]. Both count as
 //! [`Mode::TargetLost`]. Obstacle avoidance keeps priority.
+//!
+//! # Beyond the paper
+//! [`MirrorFilter::Gated`] tracks the target with a Kalman filter in the follower's
+//! odometry frame and rejects detections where a mirror image of the target must
+//! appear ([`crate::tracker`]); the follower then steers on the filtered estimate and
+//! coasts on the prediction when only a mirror is received. [`TrackMode::Path`]
+//! follows the target's remembered path instead of pursuing its current position
+//! ([`crate::path`]). Odometry is dead-reckoned from the follower's own wheel
+//! commands (an e-puck's stepper motors report exactly those steps).
 
 use crate::math::wrap_angle;
+use crate::path::{Trail, pursue};
+use crate::tracker::{OdomPose, Tracker, TrackerParams};
 use crate::wall_follow::saturate;
 use crate::{Controller, Decision, IR_COUNT, Mode, Readings, RobotId, WheelCommand};
+
+/// How the follower moves toward its target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TrackMode {
+    /// The paper's eq. (8)-(9): face the target's current position, hold distance `D`.
+    Pursuit,
+    /// Follow the target's remembered path, holding `D` along the path.
+    Path,
+}
 
 /// Which of the detections carrying the target's id to steer toward.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -29,6 +49,8 @@ pub enum MirrorFilter {
     None,
     /// Section 4.4: drop the farther targets, keep the nearest (a mirror's path is longer).
     Farther,
+    /// Beyond the paper: a gated Kalman track that rejects predicted mirror images.
+    Gated,
 }
 
 /// Parameters of the follower. Defaults reproduce the paper's experiment (section 4.3).
@@ -61,6 +83,18 @@ pub struct TrackParams {
     /// How long the last tracking command is kept when the target is not received, s
     /// (default 0.5).
     pub lost_hold_s: f64,
+    /// Pursuit (the paper) or path following.
+    pub mode: TrackMode,
+    /// Path mode: pure-pursuit look-ahead along the remembered path, m (default 0.04).
+    pub lookahead_m: f64,
+    /// Path mode: turn rate toward a goal behind the robot, rad/s per rad (default 4).
+    pub turn_gain: f64,
+    /// Wheel radius for odometry, m (e-puck 0.0205; set from the body).
+    pub wheel_radius_m: f64,
+    /// Axle length for odometry, m (e-puck 0.053; set from the body).
+    pub axle_m: f64,
+    /// The gated tracker's parameters.
+    pub tracker: TrackerParams,
 }
 
 impl Default for TrackParams {
@@ -79,9 +113,22 @@ impl Default for TrackParams {
             avoid_turn_rad_s: 3.0,
             search_turn_rad_s: 1.5,
             lost_hold_s: 0.5,
+            mode: TrackMode::Pursuit,
+            lookahead_m: 0.04,
+            turn_gain: 4.0,
+            wheel_radius_m: 0.0205,
+            axle_m: 0.053,
+            tracker: TrackerParams::default(),
         }
     }
 }
+
+/// Spacing of the points a path follower remembers, m.
+const TRAIL_STEP_M: f64 = 0.01;
+
+/// What a follower knows of its target in one period: bearing (rad), range (m),
+/// odometry-frame position, index of the detection used.
+type Seen = Option<(f64, f64, (f64, f64), Option<usize>)>;
 
 /// Which way Fig. 3 turns for a set of IR readings, if any sensor exceeds the threshold.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -116,12 +163,27 @@ pub struct Track {
     /// last tracking command and how long the target has been missing, s
     last_command: Option<WheelCommand>,
     missing_s: f64,
+    /// own pose by dead reckoning, and the wheel command being applied
+    odom: OdomPose,
+    applied: WheelCommand,
+    tracker: Tracker,
+    trail: Trail,
 }
 
 impl Track {
     /// A follower with the given parameters.
     pub fn new(params: TrackParams) -> Self {
-        Track { params, last: None, last_bearing: 0.0, last_command: None, missing_s: 0.0 }
+        Track {
+            params,
+            last: None,
+            last_bearing: 0.0,
+            last_command: None,
+            missing_s: 0.0,
+            odom: OdomPose::default(),
+            applied: WheelCommand::default(),
+            tracker: Tracker::new(params.target, params.tracker),
+            trail: Trail::new(TRAIL_STEP_M),
+        }
     }
 
     /// The parameters.
@@ -129,13 +191,14 @@ impl Track {
         &self.params
     }
 
-    /// Index of the target detection to steer toward, per the mirror filter.
+    /// Index of the target detection to steer toward, per the mirror filter (none or
+    /// farther; the gated filter uses its tracker, see [`Controller::step`]).
     pub fn select_target(&self, readings: &Readings<'_>) -> Option<usize> {
         let target = self.params.target;
         let mut it = readings.rab.iter().enumerate().filter(|(_, d)| d.sender == target);
         match self.params.mirror_filter {
             MirrorFilter::None => it.next().map(|(i, _)| i),
-            MirrorFilter::Farther => it
+            MirrorFilter::Farther | MirrorFilter::Gated => it
                 .fold(None::<(usize, f64)>, |best, (i, d)| match best {
                     Some((_, r)) if r <= d.range_m => best,
                     _ => Some((i, d.range_m)),
@@ -161,17 +224,65 @@ impl Track {
     }
 }
 
-impl Controller for Track {
-    fn step(&mut self, readings: &Readings<'_>) -> Decision {
-        let p = self.params;
-        let chosen = self.select_target(readings);
-        let elapsed = readings.dt_s + self.missing_s;
-        if let Some(i) = chosen {
-            self.last_bearing = readings.rab[i].bearing_rad;
-            self.missing_s = 0.0;
-        } else {
-            self.missing_s += readings.dt_s;
+impl Track {
+    /// This period's observation of the target.
+    fn observe(&mut self, readings: &Readings<'_>) -> Seen {
+        let path = self.params.mode == TrackMode::Path;
+        match self.params.mirror_filter {
+            MirrorFilter::None | MirrorFilter::Farther => {
+                let chosen = self.select_target(readings);
+                if path {
+                    // a path follower remembers smoothed positions, not raw detections
+                    self.tracker.step_with(&self.odom, readings.rab, chosen, readings.dt_s);
+                }
+                chosen.map(|i| {
+                    let d = readings.rab[i];
+                    let pos =
+                        if path { self.tracker.position() } else { self.odom.point_at(d.bearing_rad, d.range_m) };
+                    (d.bearing_rad, d.range_m, pos, Some(i))
+                })
+            }
+            MirrorFilter::Gated => {
+                let u = self.tracker.step(&self.odom, readings.rab, readings.self_id, readings.dt_s);
+                if !self.tracker.is_initialised() || self.tracker.since_update_s() > self.params.tracker.coast_limit_s
+                {
+                    return None;
+                }
+                let pos = self.tracker.position();
+                let (b, r) = self.odom.polar_of(pos);
+                Some((b, r, pos, u.used))
+            }
         }
+    }
+
+    /// Path mode: wheel speeds that follow the remembered path, holding `D` along it.
+    fn follow_path(&mut self, target: (f64, f64)) -> (f64, f64) {
+        let p = self.params;
+        let me = (self.odom.x, self.odom.y);
+        let (goal, along) = match self.trail.project(me) {
+            Some((k, c, rest)) => {
+                let last = self.trail.get(self.trail.len() - 1);
+                let tail = libm::hypot(target.0 - last.0, target.1 - last.1);
+                // behind the trail's start (the follower has not reached the path yet):
+                // the gap to it counts too
+                let first = self.trail.get(0);
+                let gap = if k == 0 && c == first { libm::hypot(me.0 - c.0, me.1 - c.1) } else { 0.0 };
+                (self.trail.ahead(k, c, p.lookahead_m).unwrap_or(target), gap + rest + tail)
+            }
+            None => (target, self.odom.polar_of(target).1),
+        };
+        // speed: feed-forward of the target's estimated speed plus the spacing error
+        let (vx, vy) = self.tracker.velocity();
+        let ff = libm::hypot(vx, vy);
+        let v_max = p.max_wheel_rad_s * p.wheel_radius_m;
+        let v = (ff + p.wheel_radius_m * p.kp_d * (along - p.distance_m)).clamp(-v_max, v_max);
+        let (v, w) = if v <= 0.0 { (v, 0.0) } else { pursue(&self.odom, goal, v, p.turn_gain) };
+        let half = 0.5 * w * p.axle_m;
+        ((v - half) / p.wheel_radius_m, (v + half) / p.wheel_radius_m)
+    }
+
+    fn decide(&mut self, readings: &Readings<'_>, seen: Seen, elapsed: f64) -> Decision {
+        let p = self.params;
         if let Some(a) = obstacle(&readings.ir_raw, p.ir_threshold) {
             self.last = None;
             self.last_command = None;
@@ -185,13 +296,15 @@ impl Controller for Track {
                 steered_to: None,
             };
         }
-        match chosen {
-            Some(i) => {
-                let d = readings.rab[i];
-                let (l, r) = self.track(d.bearing_rad, d.range_m, elapsed);
-                let wheels = saturate(l, r, p.max_wheel_rad_s);
+        match seen {
+            Some((b, r, pos, used)) => {
+                let (l, rr) = match p.mode {
+                    TrackMode::Pursuit => self.track(b, r, elapsed),
+                    TrackMode::Path => self.follow_path(pos),
+                };
+                let wheels = saturate(l, rr, p.max_wheel_rad_s);
                 self.last_command = Some(wheels);
-                Decision { wheels, mode: Mode::Tracking, steered_to: Some(i) }
+                Decision { wheels, mode: Mode::Tracking, steered_to: used }
             }
             None => {
                 if let Some(wheels) = self.last_command
@@ -202,13 +315,31 @@ impl Controller for Track {
                 self.last = None;
                 self.last_command = None;
                 let t = if self.last_bearing >= 0.0 { p.search_turn_rad_s } else { -p.search_turn_rad_s };
-                Decision {
-                    wheels: saturate(-t, t, p.max_wheel_rad_s),
-                    mode: Mode::TargetLost,
-                    steered_to: None,
-                }
+                Decision { wheels: saturate(-t, t, p.max_wheel_rad_s), mode: Mode::TargetLost, steered_to: None }
             }
         }
+    }
+}
+
+impl Controller for Track {
+    fn step(&mut self, readings: &Readings<'_>) -> Decision {
+        let p = self.params;
+        // dead-reckon the command applied during the last period
+        self.odom.advance(self.applied.left_rad_s, self.applied.right_rad_s, readings.dt_s, p.wheel_radius_m, p.axle_m);
+        let seen = self.observe(readings);
+        let elapsed = readings.dt_s + self.missing_s;
+        if let Some((b, _, pos, _)) = seen {
+            self.last_bearing = b;
+            self.missing_s = 0.0;
+            if p.mode == TrackMode::Path {
+                self.trail.push(pos);
+            }
+        } else {
+            self.missing_s += readings.dt_s;
+        }
+        let decision = self.decide(readings, seen, elapsed);
+        self.applied = decision.wheels;
+        decision
     }
 }
 
@@ -288,5 +419,58 @@ mod tests {
         assert_eq!(d.mode, Mode::TargetLost);
         assert!(d.wheels.left_rad_s > d.wheels.right_rad_s, "turns right, where it was");
         assert_eq!(d.wheels.left_rad_s + d.wheels.right_rad_s, 0.0);
+    }
+}
+
+#[cfg(test)]
+mod path_tests {
+    use super::*;
+    use crate::RabReading;
+    use crate::tracker::OdomPose;
+
+    /// A target driving straight, turning 90 degrees left on an arc of 8 cm, then
+    /// straight again; the follower, with perfect readings, integrates its own true
+    /// motion. Returns the worst distance to the target's path and the final spacing.
+    fn run(mode: TrackMode) -> (f64, f64) {
+        let mut f = Track::new(TrackParams { target: 0, mode, mirror_filter: MirrorFilter::Gated, ..Default::default() });
+        let mut me = OdomPose::default();
+        let mut tgt = OdomPose { x: 0.12, y: 0.0, theta: 0.0 };
+        let dt = 0.032;
+        let (mut worst_dev, mut spacing) = (0.0f64, 0.0);
+        // the target's path, including before the start, where the follower waits
+        let mut trail = [(0.0, 0.0); 1024];
+        let mut n = 0;
+        for k in 0..20 {
+            trail[n] = (-0.5 + k as f64 * 0.031, 0.0);
+            n += 1;
+        }
+        for k in 0..600 {
+            let t = k as f64 * dt;
+            let w = if (3.0..4.5708).contains(&t) { 1.0 } else { 0.0 };
+            let v = 0.08;
+            let (l, r) = ((v - w * 0.0265) / 0.0205, (v + w * 0.0265) / 0.0205);
+            tgt.advance(l, r, dt, 0.0205, 0.053);
+            trail[n] = (tgt.x, tgt.y);
+            n += 1;
+            let (b, rng) = me.polar_of((tgt.x, tgt.y));
+            let rab = [RabReading { bearing_rad: b, range_m: rng, sender: 0 }];
+            let d = f.step(&Readings { dt_s: dt, ir_raw: [0; 8], rab: &rab, self_id: 1 });
+            me.advance(d.wheels.left_rad_s, d.wheels.right_rad_s, dt, 0.0205, 0.053);
+            if t > 2.0 {
+                let dev = trail[..n].iter().map(|p| libm::hypot(p.0 - me.x, p.1 - me.y)).fold(f64::INFINITY, f64::min);
+                worst_dev = worst_dev.max(dev);
+                spacing = rng;
+            }
+        }
+        (worst_dev, spacing)
+    }
+
+    #[test]
+    fn path_mode_follows_the_turn_and_keeps_up() {
+        let (dev, spacing) = run(TrackMode::Path);
+        assert!(dev < 0.01, "path deviation {dev}");
+        assert!((spacing - 0.10).abs() < 0.03, "spacing {spacing}");
+        let (dev_p, _) = run(TrackMode::Pursuit);
+        assert!(dev_p > 2.0 * dev, "pursuit cuts the corner more: {dev_p} vs {dev}");
     }
 }

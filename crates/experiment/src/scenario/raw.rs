@@ -122,6 +122,9 @@ pub(crate) struct RawTrack {
     pub(crate) avoid_turn_rad_s: Option<f64>,
     pub(crate) search_turn_rad_s: Option<f64>,
     pub(crate) lost_hold_s: Option<f64>,
+    pub(crate) mode: Option<String>,
+    pub(crate) lookahead_m: Option<f64>,
+    pub(crate) turn_gain: Option<f64>,
 }
 
 /// `[robots.braitenberg]`.

@@ -1,7 +1,7 @@
 //! From the file as written ([`RawScenario`]) to a validated [`Scenario`]: every
 //! semantic check, each with its own message.
 
-use wallfollow_control::{BraitenbergParams, MirrorFilter, RobotId, Side, TrackParams, WallFollowParams};
+use wallfollow_control::{BraitenbergParams, MirrorFilter, TrackMode, RobotId, Side, TrackParams, WallFollowParams};
 use wallfollow_sim::{
     BodyParams, IrParams, Pose, RabParams, RangeNoise, RobotSpec, Segment, Vec2, WallSpec, WorldSpec,
 };
@@ -421,9 +421,17 @@ fn track(
     };
     let mirror_filter = match raw.mirror_filter.as_deref() {
         None => d.mirror_filter,
-        Some(s) => match one_of(ctx, &p.k("mirror_filter"), "mirror filter", s, &["none", "farther"])? {
+        Some(s) => match one_of(ctx, &p.k("mirror_filter"), "mirror filter", s, &["none", "farther", "gated"])? {
             "none" => MirrorFilter::None,
+            "gated" => MirrorFilter::Gated,
             _ => MirrorFilter::Farther,
+        },
+    };
+    let mode = match raw.mode.as_deref() {
+        None => d.mode,
+        Some(s) => match one_of(ctx, &p.k("mode"), "track mode", s, &["pursuit", "path"])? {
+            "path" => TrackMode::Path,
+            _ => TrackMode::Pursuit,
         },
     };
     let params = TrackParams {
@@ -458,6 +466,12 @@ fn track(
             finite,
         )?,
         lost_hold_s: opt(ctx, &p.k("lost_hold_s"), raw.lost_hold_s, d.lost_hold_s, non_negative)?,
+        mode,
+        lookahead_m: opt(ctx, &p.k("lookahead_m"), raw.lookahead_m, d.lookahead_m, positive)?,
+        turn_gain: opt(ctx, &p.k("turn_gain"), raw.turn_gain, d.turn_gain, finite)?,
+        wheel_radius_m: body.wheel_radius_m,
+        axle_m: body.axle_m,
+        ..d
     };
     Ok((params, target))
 }

@@ -1,0 +1,182 @@
+//! Path following (beyond the paper): the follower remembers where its target has
+//! been, in its own odometry frame, and steers along that remembered path with a
+//! pure-pursuit law, holding the spacing `D` *along the path*. It therefore turns
+//! where the target turned instead of cutting inside at concave corners (the flaw
+//! the paper reports in section 4.3; modeling.md: pursuit of the current position
+//! cuts in by about `D^2 / (2 R_c)`).
+
+use crate::math::sqrt;
+use crate::tracker::OdomPose;
+
+/// Most points a trail keeps (oldest dropped first).
+pub const TRAIL_CAPACITY: usize = 256;
+
+/// The remembered path of the target: points at least `min_step_m` apart, oldest
+/// first, in a fixed-size ring (no allocation; `no_std`).
+#[derive(Debug, Clone)]
+pub struct Trail {
+    pts: [(f64, f64); TRAIL_CAPACITY],
+    start: usize,
+    len: usize,
+    min_step_m: f64,
+    /// Index (from the oldest point) of the segment the follower was last projected on.
+    cursor: usize,
+}
+
+impl Trail {
+    /// An empty trail.
+    pub fn new(min_step_m: f64) -> Self {
+        Trail { pts: [(0.0, 0.0); TRAIL_CAPACITY], start: 0, len: 0, min_step_m, cursor: 0 }
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether the trail is empty.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Point `i`, oldest first.
+    pub fn get(&self, i: usize) -> (f64, f64) {
+        self.pts[(self.start + i) % TRAIL_CAPACITY]
+    }
+
+    /// Forgets everything.
+    pub fn clear(&mut self) {
+        self.len = 0;
+        self.start = 0;
+        self.cursor = 0;
+    }
+
+    /// Appends a point if it is far enough from the last one.
+    pub fn push(&mut self, p: (f64, f64)) {
+        if self.len > 0 {
+            let q = self.get(self.len - 1);
+            if dist(p, q) < self.min_step_m {
+                return;
+            }
+        }
+        if self.len == TRAIL_CAPACITY {
+            self.start = (self.start + 1) % TRAIL_CAPACITY;
+            self.len -= 1;
+            self.cursor = self.cursor.saturating_sub(1);
+        }
+        let i = (self.start + self.len) % TRAIL_CAPACITY;
+        self.pts[i] = p;
+        self.len += 1;
+    }
+
+    /// Projects `p` on the trail, searching forward from the last projection (the
+    /// follower only moves on): returns (segment index, point, arc length remaining
+    /// from the point to the trail's end).
+    pub fn project(&mut self, p: (f64, f64)) -> Option<(usize, (f64, f64), f64)> {
+        if self.len < 2 {
+            return None;
+        }
+        let mut best = (f64::INFINITY, self.cursor.min(self.len - 2), self.get(0));
+        for k in self.cursor.min(self.len - 2)..self.len - 1 {
+            let (a, b) = (self.get(k), self.get(k + 1));
+            let c = closest(a, b, p);
+            let d = dist(c, p);
+            if d < best.0 {
+                best = (d, k, c);
+            }
+        }
+        let (_, k, c) = best;
+        self.cursor = k;
+        let mut rest = dist(c, self.get(k + 1));
+        for j in k + 1..self.len - 1 {
+            rest += dist(self.get(j), self.get(j + 1));
+        }
+        Some((k, c, rest))
+    }
+
+    /// The point `ahead_m` further along the trail from `c` on segment `k`, or `None`
+    /// if the trail ends sooner.
+    pub fn ahead(&self, k: usize, c: (f64, f64), ahead_m: f64) -> Option<(f64, f64)> {
+        let mut left = ahead_m;
+        let mut from = c;
+        for j in k + 1..self.len {
+            let to = self.get(j);
+            let l = dist(from, to);
+            if l >= left && l > 0.0 {
+                let u = left / l;
+                return Some((from.0 + u * (to.0 - from.0), from.1 + u * (to.1 - from.1)));
+            }
+            left -= l;
+            from = to;
+        }
+        None
+    }
+}
+
+fn dist(a: (f64, f64), b: (f64, f64)) -> f64 {
+    let (dx, dy) = (a.0 - b.0, a.1 - b.1);
+    sqrt(dx * dx + dy * dy)
+}
+
+fn closest(a: (f64, f64), b: (f64, f64), p: (f64, f64)) -> (f64, f64) {
+    let (ex, ey) = (b.0 - a.0, b.1 - a.1);
+    let l2 = ex * ex + ey * ey;
+    let t = if l2 > 0.0 { (((p.0 - a.0) * ex + (p.1 - a.1) * ey) / l2).clamp(0.0, 1.0) } else { 0.0 };
+    (a.0 + t * ex, a.1 + t * ey)
+}
+
+/// Pure pursuit toward an odometry-frame point: returns (forward speed m/s, turn rate
+/// rad/s) for a robot at `pose` driving at `v` (m/s). A point behind the robot is
+/// turned toward on the spot at `turn_gain` rad/s per rad of bearing.
+pub fn pursue(pose: &OdomPose, goal: (f64, f64), v: f64, turn_gain: f64) -> (f64, f64) {
+    let (b, r) = pose.polar_of(goal);
+    if r < 1e-9 {
+        return (0.0, 0.0);
+    }
+    if b.abs() > core::f64::consts::FRAC_PI_2 {
+        return (0.0, turn_gain * b);
+    }
+    // curvature of the arc through the goal tangent to the heading: 2 sin(b) / r
+    let kappa = 2.0 * libm::sin(b) / r;
+    (v, v * kappa)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn trail_projection_and_lookahead() {
+        let mut t = Trail::new(0.005);
+        for k in 0..=20 {
+            t.push((k as f64 * 0.01, 0.0));
+        }
+        t.push((0.2, 0.001)); // too close: ignored
+        assert_eq!(t.len(), 21);
+        let (k, c, rest) = t.project((0.05, 0.02)).unwrap();
+        assert_eq!(k, 4);
+        assert!((c.0 - 0.05).abs() < 1e-12 && c.1 == 0.0 && (rest - 0.15).abs() < 1e-12);
+        let a = t.ahead(k, c, 0.03).unwrap();
+        assert!((a.0 - 0.08).abs() < 1e-12);
+        assert!(t.ahead(k, c, 1.0).is_none());
+    }
+
+    #[test]
+    fn ring_drops_oldest() {
+        let mut t = Trail::new(0.0);
+        for k in 0..(TRAIL_CAPACITY + 10) {
+            t.push((k as f64, 0.0));
+        }
+        assert_eq!(t.len(), TRAIL_CAPACITY);
+        assert_eq!(t.get(0), (10.0, 0.0));
+    }
+
+    #[test]
+    fn pursuit_turns_toward_the_goal() {
+        let pose = OdomPose::default();
+        let (v, w) = pursue(&pose, (0.1, 0.05), 0.05, 3.0);
+        assert!(v > 0.0 && w > 0.0);
+        let (v, w) = pursue(&pose, (-0.1, -0.05), 0.05, 3.0);
+        assert!(v == 0.0 && w < 0.0);
+    }
+}

@@ -1,0 +1,347 @@
+//! A target tracker that rejects mirror images: a constant-velocity Kalman filter on
+//! the target's position in the follower's own odometry frame, with innovation
+//! gating, and a prediction of where mirror images of the target must appear
+//! given the follower's own wall returns (image-source geometry, modeling.md).
+//!
+//! This goes beyond the paper's farther-target filter (section 4.4), which can only
+//! reduce the mirror's effect: a detection that lies where the mirror of the tracked
+//! target across a sensed wall would be, and not where the target is predicted, is
+//! dropped; when the direct path is blocked (round a convex corner only the mirror
+//! may arrive) the tracker coasts on its prediction instead of chasing the mirror.
+//!
+//! Association works in the board's own terms: bearing is accurate (a few degrees),
+//! range from intensity is poor (tens of percent), so the gate is
+//! `d^2 = (db / sigma_b)^2 + (ln(r / r_pred) / sigma_lnr)^2`.
+
+use crate::math::{atan2, cos, sin, sqrt, wrap_angle};
+use crate::{RabReading, RobotId};
+
+/// A pose of the follower in its own odometry frame (m, m, rad).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct OdomPose {
+    /// x, m.
+    pub x: f64,
+    /// y, m.
+    pub y: f64,
+    /// Heading, rad.
+    pub theta: f64,
+}
+
+impl OdomPose {
+    /// Dead-reckons one period of wheel speeds `left`, `right` (rad/s) for `dt` s on
+    /// wheels of radius `wheel_radius_m` and axle `axle_m` (exact arc, eq. (1)-(3)).
+    pub fn advance(&mut self, left: f64, right: f64, dt: f64, wheel_radius_m: f64, axle_m: f64) {
+        let v = 0.5 * wheel_radius_m * (left + right);
+        let w = wheel_radius_m * (right - left) / axle_m;
+        let th1 = self.theta + w * dt;
+        if (w * dt).abs() < 1e-9 {
+            let mid = self.theta + 0.5 * w * dt;
+            self.x += v * dt * cos(mid);
+            self.y += v * dt * sin(mid);
+        } else {
+            let k = v / w;
+            self.x += k * (sin(th1) - sin(self.theta));
+            self.y -= k * (cos(th1) - cos(self.theta));
+        }
+        self.theta = wrap_angle(th1);
+    }
+
+    /// A point at `bearing` (rad) and `range` (m) from this pose, in the odometry frame.
+    pub fn point_at(&self, bearing: f64, range: f64) -> (f64, f64) {
+        let a = self.theta + bearing;
+        (self.x + range * cos(a), self.y + range * sin(a))
+    }
+
+    /// Bearing (rad) and range (m) of an odometry-frame point from this pose.
+    pub fn polar_of(&self, p: (f64, f64)) -> (f64, f64) {
+        let (dx, dy) = (p.0 - self.x, p.1 - self.y);
+        (wrap_angle(atan2(dy, dx) - self.theta), sqrt(dx * dx + dy * dy))
+    }
+}
+
+/// Parameters of the tracker.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackerParams {
+    /// Bearing noise the gate assumes, rad (default 0.05, about 3 degrees).
+    pub bearing_sigma_rad: f64,
+    /// Noise of ln(range) the gate assumes (default 0.35).
+    pub log_range_sigma: f64,
+    /// Gate on the squared normalised innovation (default 9.2: 99% for 2 degrees of freedom).
+    pub gate: f64,
+    /// White-acceleration noise of the constant-velocity model, m/s^2 (default 0.5).
+    pub accel_sigma: f64,
+    /// After this long without an accepted detection, the track restarts from the
+    /// nearest detection of the target, s (default 1.5).
+    pub coast_limit_s: f64,
+}
+
+impl Default for TrackerParams {
+    fn default() -> Self {
+        TrackerParams { bearing_sigma_rad: 0.05, log_range_sigma: 0.35, gate: 9.2, accel_sigma: 0.15, coast_limit_s: 1.5 }
+    }
+}
+
+/// What the tracker did with this period's detections.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackUpdate {
+    /// Index of the detection the track was updated with (`None`: coasting).
+    pub used: Option<usize>,
+    /// Number of detections rejected as mirror images.
+    pub rejected_mirrors: u8,
+}
+
+/// The Kalman-filter target tracker (module docs).
+#[derive(Debug, Clone)]
+pub struct Tracker {
+    params: TrackerParams,
+    target: RobotId,
+    /// State x, y, vx, vy in the odometry frame.
+    x: [f64; 4],
+    p: [[f64; 4]; 4],
+    initialised: bool,
+    since_update_s: f64,
+}
+
+/// Most wall returns considered for mirror prediction.
+const MAX_WALLS: usize = 8;
+
+impl Tracker {
+    /// A tracker of robot `target`.
+    pub fn new(target: RobotId, params: TrackerParams) -> Self {
+        Tracker { params, target, x: [0.0; 4], p: [[0.0; 4]; 4], initialised: false, since_update_s: 0.0 }
+    }
+
+    /// Whether the track holds an estimate.
+    pub fn is_initialised(&self) -> bool {
+        self.initialised
+    }
+
+    /// Estimated target position in the odometry frame, m.
+    pub fn position(&self) -> (f64, f64) {
+        (self.x[0], self.x[1])
+    }
+
+    /// Estimated target velocity in the odometry frame, m/s.
+    pub fn velocity(&self) -> (f64, f64) {
+        (self.x[2], self.x[3])
+    }
+
+    /// Time since the last accepted detection, s.
+    pub fn since_update_s(&self) -> f64 {
+        self.since_update_s
+    }
+
+    fn predict(&mut self, dt: f64) {
+        let x = &mut self.x;
+        x[0] += dt * x[2];
+        x[1] += dt * x[3];
+        // P = F P F' + Q, F = [I dt I; 0 I]
+        let p = self.p;
+        let mut n = [[0.0; 4]; 4];
+        for i in 0..4 {
+            for j in 0..4 {
+                let fp = |r: usize, c: usize| if r < 2 { p[r][c] + dt * p[r + 2][c] } else { p[r][c] };
+                // (F P) F'
+                n[i][j] = if j < 2 { fp(i, j) + dt * fp(i, j + 2) } else { fp(i, j) };
+            }
+        }
+        let q = self.params.accel_sigma * self.params.accel_sigma;
+        let (dt2, dt3, dt4) = (dt * dt, dt * dt * dt, dt * dt * dt * dt);
+        for k in 0..2 {
+            n[k][k] += q * dt4 / 4.0;
+            n[k][k + 2] += q * dt3 / 2.0;
+            n[k + 2][k] += q * dt3 / 2.0;
+            n[k + 2][k + 2] += q * dt2;
+        }
+        self.p = n;
+    }
+
+    /// Measurement covariance of a detection at `bearing`, `range` seen from `pose`,
+    /// in the odometry frame.
+    fn meas_cov(&self, pose: &OdomPose, bearing: f64, range: f64) -> [[f64; 2]; 2] {
+        let a = pose.theta + bearing;
+        let (c, s) = (cos(a), sin(a));
+        let sr = range * self.params.log_range_sigma;
+        let sb = range * self.params.bearing_sigma_rad;
+        let (vr, vb) = (sr * sr, sb * sb);
+        [[c * c * vr + s * s * vb, c * s * (vr - vb)], [c * s * (vr - vb), s * s * vr + c * c * vb]]
+    }
+
+    fn update(&mut self, z: (f64, f64), r: [[f64; 2]; 2]) {
+        let p = self.p;
+        let s = [[p[0][0] + r[0][0], p[0][1] + r[0][1]], [p[1][0] + r[1][0], p[1][1] + r[1][1]]];
+        let det = s[0][0] * s[1][1] - s[0][1] * s[1][0];
+        if det.abs() < 1e-18 {
+            return;
+        }
+        let si = [[s[1][1] / det, -s[0][1] / det], [-s[1][0] / det, s[0][0] / det]];
+        // K = P H' S^-1, H = [I 0]
+        let mut k = [[0.0; 2]; 4];
+        for (i, row) in k.iter_mut().enumerate() {
+            for (j, kij) in row.iter_mut().enumerate() {
+                *kij = p[i][0] * si[0][j] + p[i][1] * si[1][j];
+            }
+        }
+        let nu = (z.0 - self.x[0], z.1 - self.x[1]);
+        for (i, row) in k.iter().enumerate() {
+            self.x[i] += row[0] * nu.0 + row[1] * nu.1;
+        }
+        // P = (I - K H) P
+        let mut n = p;
+        for (i, row) in n.iter_mut().enumerate() {
+            for (j, v) in row.iter_mut().enumerate() {
+                *v = p[i][j] - k[i][0] * p[0][j] - k[i][1] * p[1][j];
+            }
+        }
+        self.p = n;
+    }
+
+    fn init(&mut self, z: (f64, f64), r: [[f64; 2]; 2]) {
+        self.x = [z.0, z.1, 0.0, 0.0];
+        self.p = [[r[0][0], r[0][1], 0.0, 0.0], [r[1][0], r[1][1], 0.0, 0.0], [0.0, 0.0, 0.04, 0.0], [0.0, 0.0, 0.0, 0.04]];
+        self.initialised = true;
+        self.since_update_s = 0.0;
+    }
+
+    /// Squared normalised distance, in bearing and log-range, between a detection and
+    /// an odometry-frame point seen from `pose`.
+    fn polar_d2(&self, pose: &OdomPose, d: &RabReading, p: (f64, f64)) -> f64 {
+        let (b, r) = pose.polar_of(p);
+        let db = wrap_angle(d.bearing_rad - b) / self.params.bearing_sigma_rad;
+        let dr = if r > 1e-6 && d.range_m > 1e-6 { libm::log(d.range_m / r) / self.params.log_range_sigma } else { 0.0 };
+        db * db + dr * dr
+    }
+
+    /// One period without gating: predict by `dt` and update with detection `used`
+    /// (chosen by another filter), if any. Smooths the positions a path follower
+    /// remembers when the mirror filter is `none` or `farther`.
+    pub fn step_with(&mut self, pose: &OdomPose, rab: &[RabReading], used: Option<usize>, dt: f64) {
+        self.since_update_s += dt;
+        if self.initialised {
+            self.predict(dt);
+        }
+        if let Some(d) = used.and_then(|i| rab.get(i)) {
+            let z = pose.point_at(d.bearing_rad, d.range_m);
+            let r = self.meas_cov(pose, d.bearing_rad, d.range_m);
+            if self.initialised && self.since_update_s <= self.params.coast_limit_s {
+                self.update(z, r);
+            } else {
+                self.init(z, r);
+            }
+            self.since_update_s = 0.0;
+        }
+    }
+
+    /// One period: predict by `dt`, then associate this period's detections with the
+    /// track, rejecting mirror images across the walls the follower senses itself
+    /// (its own returns: detections with sender `self_id`).
+    pub fn step(&mut self, pose: &OdomPose, rab: &[RabReading], self_id: RobotId, dt: f64) -> TrackUpdate {
+        self.since_update_s += dt;
+        if self.initialised {
+            self.predict(dt);
+        }
+        // the walls the follower senses: a point and the outward normal (robot -> wall)
+        let mut walls = [((0.0, 0.0), (0.0, 0.0)); MAX_WALLS];
+        let mut nw = 0;
+        for d in rab.iter().filter(|d| d.sender == self_id) {
+            if nw < MAX_WALLS && d.range_m > 1e-6 {
+                let w = pose.point_at(d.bearing_rad, d.range_m);
+                let a = pose.theta + d.bearing_rad;
+                walls[nw] = (w, (cos(a), sin(a)));
+                nw += 1;
+            }
+        }
+        let restart = !self.initialised || self.since_update_s > self.params.coast_limit_s;
+        let mut rejected = 0u8;
+        let mut best: Option<(usize, f64)> = None;
+        let t = self.position();
+        for (i, d) in rab.iter().enumerate().filter(|(_, d)| d.sender == self.target) {
+            if restart {
+                // no track: the nearest copy (the farther-target rule) seeds it
+                if best.is_none_or(|(_, r)| d.range_m < r) {
+                    best = Some((i, d.range_m));
+                }
+                continue;
+            }
+            let d2 = self.polar_d2(pose, d, t);
+            // is it where a mirror of the target across a sensed wall would be?
+            let mirror = walls[..nw].iter().any(|&(w, n)| {
+                let side_t = (t.0 - w.0) * n.0 + (t.1 - w.1) * n.1;
+                if side_t >= 0.0 {
+                    return false; // the target is not on the follower's side of it
+                }
+                let m = (t.0 - 2.0 * side_t * n.0, t.1 - 2.0 * side_t * n.1);
+                let dm = self.polar_d2(pose, d, m);
+                dm < self.params.gate && dm < d2
+            });
+            if mirror {
+                rejected = rejected.saturating_add(1);
+                continue;
+            }
+            if d2 < self.params.gate && best.is_none_or(|(_, b)| d2 < b) {
+                best = Some((i, d2));
+            }
+        }
+        match best {
+            Some((i, _)) => {
+                let d = rab[i];
+                let z = pose.point_at(d.bearing_rad, d.range_m);
+                let r = self.meas_cov(pose, d.bearing_rad, d.range_m);
+                if restart {
+                    self.init(z, r);
+                } else {
+                    self.update(z, r);
+                }
+                self.since_update_s = 0.0;
+                TrackUpdate { used: Some(i), rejected_mirrors: rejected }
+            }
+            None => TrackUpdate { used: None, rejected_mirrors: rejected },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn det(b: f64, r: f64, s: RobotId) -> RabReading {
+        RabReading { bearing_rad: b, range_m: r, sender: s }
+    }
+
+    #[test]
+    fn odometry_quarter_circle() {
+        let mut p = OdomPose::default();
+        // wheels giving v = 0.1, w = pi/2 for 1 s on R_w = 0.02, l = 0.05
+        let (v, w) = (0.1, core::f64::consts::FRAC_PI_2);
+        let (l, r) = ((v - w * 0.025) / 0.02, (v + w * 0.025) / 0.02);
+        p.advance(l, r, 1.0, 0.02, 0.05);
+        let rad = v / w;
+        assert!((p.x - rad).abs() < 1e-12 && (p.y - rad).abs() < 1e-12);
+    }
+
+    #[test]
+    fn converges_on_a_steady_target_and_rejects_its_mirror() {
+        let mut t = Tracker::new(0, TrackerParams::default());
+        let pose = OdomPose::default();
+        // target 10 cm ahead; a wall 8.5 cm to the right (own return at -90 deg)
+        for _ in 0..50 {
+            t.step(&pose, &[det(0.0, 0.10, 0), det(-core::f64::consts::FRAC_PI_2, 0.085, 1)], 1, 0.032);
+        }
+        let (x, y) = t.position();
+        assert!((x - 0.10).abs() < 0.01 && y.abs() < 0.01, "{x} {y}");
+        // now only the mirror arrives: image of (0.10, 0) across y = -0.085 is
+        // (0.10, -0.17): bearing -59.5 deg, path 0.197 m (reads ~0.28 m at rho 0.7)
+        let mirror = det(libm::atan2(-0.17, 0.10), 0.28, 0);
+        let u = t.step(&pose, &[mirror, det(-core::f64::consts::FRAC_PI_2, 0.085, 1)], 1, 0.032);
+        assert_eq!(u.used, None, "coasts instead of chasing the mirror");
+        assert_eq!(u.rejected_mirrors, 1);
+    }
+
+    #[test]
+    fn restarts_from_the_nearest_copy() {
+        let mut t = Tracker::new(0, TrackerParams::default());
+        let u = t.step(&OdomPose::default(), &[det(0.8, 0.3, 0), det(0.1, 0.12, 0)], 1, 0.032);
+        assert_eq!(u.used, Some(1));
+        assert!(t.is_initialised());
+    }
+}
