@@ -237,14 +237,18 @@ impl Track {
                 }
                 chosen.map(|i| {
                     let d = readings.rab[i];
-                    let pos =
-                        if path { self.tracker.position() } else { self.odom.point_at(d.bearing_rad, d.range_m) };
+                    let pos = if path {
+                        self.tracker.position()
+                    } else {
+                        self.odom.point_at(d.bearing_rad, d.range_m)
+                    };
                     (d.bearing_rad, d.range_m, pos, Some(i))
                 })
             }
             MirrorFilter::Gated => {
                 let u = self.tracker.step(&self.odom, readings.rab, readings.self_id, readings.dt_s);
-                if !self.tracker.is_initialised() || self.tracker.since_update_s() > self.params.tracker.coast_limit_s
+                if !self.tracker.is_initialised()
+                    || self.tracker.since_update_s() > self.params.tracker.coast_limit_s
                 {
                     return None;
                 }
@@ -271,6 +275,9 @@ impl Track {
             }
             None => (target, self.odom.polar_of(target).1),
         };
+        // a path is never shorter than the straight line (a noisy start of the trail
+        // could make it look so, and the follower would back away)
+        let along = along.max(self.odom.polar_of(target).1);
         // speed: feed-forward of the target's estimated speed plus the spacing error
         let (vx, vy) = self.tracker.velocity();
         let ff = libm::hypot(vx, vy);
@@ -315,7 +322,11 @@ impl Track {
                 self.last = None;
                 self.last_command = None;
                 let t = if self.last_bearing >= 0.0 { p.search_turn_rad_s } else { -p.search_turn_rad_s };
-                Decision { wheels: saturate(-t, t, p.max_wheel_rad_s), mode: Mode::TargetLost, steered_to: None }
+                Decision {
+                    wheels: saturate(-t, t, p.max_wheel_rad_s),
+                    mode: Mode::TargetLost,
+                    steered_to: None,
+                }
             }
         }
     }
@@ -325,7 +336,13 @@ impl Controller for Track {
     fn step(&mut self, readings: &Readings<'_>) -> Decision {
         let p = self.params;
         // dead-reckon the command applied during the last period
-        self.odom.advance(self.applied.left_rad_s, self.applied.right_rad_s, readings.dt_s, p.wheel_radius_m, p.axle_m);
+        self.odom.advance(
+            self.applied.left_rad_s,
+            self.applied.right_rad_s,
+            readings.dt_s,
+            p.wheel_radius_m,
+            p.axle_m,
+        );
         let seen = self.observe(readings);
         let elapsed = readings.dt_s + self.missing_s;
         if let Some((b, _, pos, _)) = seen {
@@ -432,7 +449,12 @@ mod path_tests {
     /// straight again; the follower, with perfect readings, integrates its own true
     /// motion. Returns the worst distance to the target's path and the final spacing.
     fn run(mode: TrackMode) -> (f64, f64) {
-        let mut f = Track::new(TrackParams { target: 0, mode, mirror_filter: MirrorFilter::Gated, ..Default::default() });
+        let mut f = Track::new(TrackParams {
+            target: 0,
+            mode,
+            mirror_filter: MirrorFilter::Gated,
+            ..Default::default()
+        });
         let mut me = OdomPose::default();
         let mut tgt = OdomPose { x: 0.12, y: 0.0, theta: 0.0 };
         let dt = 0.032;
@@ -457,7 +479,10 @@ mod path_tests {
             let d = f.step(&Readings { dt_s: dt, ir_raw: [0; 8], rab: &rab, self_id: 1 });
             me.advance(d.wheels.left_rad_s, d.wheels.right_rad_s, dt, 0.0205, 0.053);
             if t > 2.0 {
-                let dev = trail[..n].iter().map(|p| libm::hypot(p.0 - me.x, p.1 - me.y)).fold(f64::INFINITY, f64::min);
+                let dev = trail[..n]
+                    .iter()
+                    .map(|p| libm::hypot(p.0 - me.x, p.1 - me.y))
+                    .fold(f64::INFINITY, f64::min);
                 worst_dev = worst_dev.max(dev);
                 spacing = rng;
             }

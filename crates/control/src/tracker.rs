@@ -77,7 +77,13 @@ pub struct TrackerParams {
 
 impl Default for TrackerParams {
     fn default() -> Self {
-        TrackerParams { bearing_sigma_rad: 0.05, log_range_sigma: 0.35, gate: 9.2, accel_sigma: 0.15, coast_limit_s: 1.5 }
+        TrackerParams {
+            bearing_sigma_rad: 0.05,
+            log_range_sigma: 0.35,
+            gate: 9.2,
+            accel_sigma: 0.15,
+            coast_limit_s: 1.5,
+        }
     }
 }
 
@@ -138,11 +144,11 @@ impl Tracker {
         // P = F P F' + Q, F = [I dt I; 0 I]
         let p = self.p;
         let mut n = [[0.0; 4]; 4];
-        for i in 0..4 {
-            for j in 0..4 {
-                let fp = |r: usize, c: usize| if r < 2 { p[r][c] + dt * p[r + 2][c] } else { p[r][c] };
+        let fp = |r: usize, c: usize| if r < 2 { p[r][c] + dt * p[r + 2][c] } else { p[r][c] };
+        for (i, row) in n.iter_mut().enumerate() {
+            for (j, v) in row.iter_mut().enumerate() {
                 // (F P) F'
-                n[i][j] = if j < 2 { fp(i, j) + dt * fp(i, j + 2) } else { fp(i, j) };
+                *v = if j < 2 { fp(i, j) + dt * fp(i, j + 2) } else { fp(i, j) };
             }
         }
         let q = self.params.accel_sigma * self.params.accel_sigma;
@@ -198,7 +204,12 @@ impl Tracker {
 
     fn init(&mut self, z: (f64, f64), r: [[f64; 2]; 2]) {
         self.x = [z.0, z.1, 0.0, 0.0];
-        self.p = [[r[0][0], r[0][1], 0.0, 0.0], [r[1][0], r[1][1], 0.0, 0.0], [0.0, 0.0, 0.04, 0.0], [0.0, 0.0, 0.0, 0.04]];
+        self.p = [
+            [r[0][0], r[0][1], 0.0, 0.0],
+            [r[1][0], r[1][1], 0.0, 0.0],
+            [0.0, 0.0, 0.04, 0.0],
+            [0.0, 0.0, 0.0, 0.04],
+        ];
         self.initialised = true;
         self.since_update_s = 0.0;
     }
@@ -208,7 +219,11 @@ impl Tracker {
     fn polar_d2(&self, pose: &OdomPose, d: &RabReading, p: (f64, f64)) -> f64 {
         let (b, r) = pose.polar_of(p);
         let db = wrap_angle(d.bearing_rad - b) / self.params.bearing_sigma_rad;
-        let dr = if r > 1e-6 && d.range_m > 1e-6 { libm::log(d.range_m / r) / self.params.log_range_sigma } else { 0.0 };
+        let dr = if r > 1e-6 && d.range_m > 1e-6 {
+            libm::log(d.range_m / r) / self.params.log_range_sigma
+        } else {
+            0.0
+        };
         db * db + dr * dr
     }
 

@@ -55,7 +55,8 @@ impl IrModel {
     }
 
     /// Distance from sensor `k` of a robot at `pose` to the nearest obstacle within
-    /// the table's range, m (`None` when nothing is in range). `me` is the robot's
+    /// the table's range, as the sensor perceives it (a body's distance divided by its
+    /// reflection factor), m (`None` when nothing is in range). `me` is the robot's
     /// own body index (skipped).
     pub fn distance(&self, k: usize, pose: &Pose, me: usize, walls: &Walls, bodies: &Bodies) -> Option<f64> {
         let mut scratch = IrScratch::default();
@@ -82,9 +83,11 @@ impl IrModel {
                 hit = true;
             }
         }
+        // a body reads as a wall `1 / body_reflection` times farther
+        let k = self.params.body_reflection;
         for &(c, r) in &near.discs {
-            if let Some(t) = ray_circle(o, dir, c, r, best) {
-                best = t;
+            if let Some(t) = ray_circle(o, dir, c, r, best * k) {
+                best = t / k;
                 hit = true;
             }
         }

@@ -64,6 +64,12 @@ pub struct IrParams {
     pub table: Vec<(f64, f64, f64)>,
     /// Multiplier of the table's noise (0 = noiseless, 1 = the table's).
     pub noise_scale: f64,
+    /// Reflection factor of robot bodies relative to a white wall, in (0, 1]: a body at
+    /// distance `d` reads as a wall at `d / factor` (Webots' reflection factor,
+    /// `0.2 + 0.8 red (1 - 0.5 roughness)(1 - 0.5 occlusion)`, epuck.md). Default 0.5,
+    /// an assumption: the e-puck's transparent shell and green boards are not a white
+    /// wall.
+    pub body_reflection: f64,
 }
 
 impl Default for IrParams {
@@ -106,6 +112,7 @@ impl Default for IrParams {
                 (0.07, 67.19, 0.04897),
             ],
             noise_scale: 1.0,
+            body_reflection: 0.5,
         }
     }
 }

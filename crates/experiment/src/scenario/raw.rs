@@ -147,6 +147,7 @@ pub(crate) struct RawSensors {
 #[serde(deny_unknown_fields)]
 pub(crate) struct RawIr {
     pub(crate) noise_scale: Option<f64>,
+    pub(crate) body_reflection: Option<f64>,
 }
 
 /// `[media]`.

@@ -1,7 +1,9 @@
 //! From the file as written ([`RawScenario`]) to a validated [`Scenario`]: every
 //! semantic check, each with its own message.
 
-use wallfollow_control::{BraitenbergParams, MirrorFilter, TrackMode, RobotId, Side, TrackParams, WallFollowParams};
+use wallfollow_control::{
+    BraitenbergParams, MirrorFilter, RobotId, Side, TrackMode, TrackParams, WallFollowParams,
+};
 use wallfollow_sim::{
     BodyParams, IrParams, Pose, RabParams, RangeNoise, RobotSpec, Segment, Vec2, WallSpec, WorldSpec,
 };
@@ -243,6 +245,11 @@ pub(crate) fn build(ctx: &Context<'_>, raw: RawScenario, seed: Option<u64>) -> R
         ir.noise_scale,
         non_negative,
     )?;
+    let br_path = root.k("sensors").k("ir").k("body_reflection");
+    ir.body_reflection = opt(ctx, &br_path, ir_raw.body_reflection, ir.body_reflection, positive)?;
+    if ir.body_reflection > 1.0 {
+        return Err(ctx.error(&br_path, format!("must be in (0, 1], got {}", ir.body_reflection)));
+    }
 
     // [media.rab]
     let rab = rab(ctx, &root.k("media").k("rab"), &raw.media.rab.unwrap_or_default())?;
@@ -421,11 +428,13 @@ fn track(
     };
     let mirror_filter = match raw.mirror_filter.as_deref() {
         None => d.mirror_filter,
-        Some(s) => match one_of(ctx, &p.k("mirror_filter"), "mirror filter", s, &["none", "farther", "gated"])? {
-            "none" => MirrorFilter::None,
-            "gated" => MirrorFilter::Gated,
-            _ => MirrorFilter::Farther,
-        },
+        Some(s) => {
+            match one_of(ctx, &p.k("mirror_filter"), "mirror filter", s, &["none", "farther", "gated"])? {
+                "none" => MirrorFilter::None,
+                "gated" => MirrorFilter::Gated,
+                _ => MirrorFilter::Farther,
+            }
+        }
     };
     let mode = match raw.mode.as_deref() {
         None => d.mode,
