@@ -271,6 +271,7 @@ max_messages = 5
                 avoid_turn_rad_s: 6.0,
                 search_turn_rad_s: 7.0,
                 lost_hold_s: 0.2,
+                ..TrackParams::default()
             };
             assert_eq!(*p, expect);
         }
@@ -977,13 +978,21 @@ fn bad_track_distance_and_threshold() {
             &["must be an integer in 0..=4095", part],
         );
     }
-    let text = edit(BASE, "target = \"leader\"", "target = \"leader\"\nmirror_filter = \"gated\"");
+    let text = edit(BASE, "target = \"leader\"", "target = \"leader\"\nmirror_filter = \"nearest\"");
     check_at(
         &text,
         &err(&text, &[]),
         "robots.follower.track.mirror_filter",
-        "gated",
-        &["unknown mirror filter \"gated\" (expected one of: \"none\", \"farther\")"],
+        "nearest",
+        &["unknown mirror filter \"nearest\" (expected one of: \"none\", \"farther\", \"gated\")"],
+    );
+    let text = edit(BASE, "target = \"leader\"", "target = \"leader\"\nmode = \"chase\"");
+    check_at(
+        &text,
+        &err(&text, &[]),
+        "robots.follower.track.mode",
+        "chase",
+        &["unknown track mode \"chase\" (expected one of: \"pursuit\", \"path\")"],
     );
 }
 
