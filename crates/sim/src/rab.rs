@@ -69,6 +69,48 @@ pub struct Detection {
     pub path_m: f64,
 }
 
+/// A neighbour of a receiver: body index, centre, radius, centre distance.
+#[derive(Debug, Clone, Copy)]
+struct Neighbour {
+    index: usize,
+    centre: Vec2,
+    radius: f64,
+    dist: f64,
+}
+
+/// A receiver's neighbourhood (bodies and wall segments within range), gathered
+/// once per period and reused between calls.
+#[derive(Debug, Clone, Default)]
+pub struct RabScratch {
+    bodies: Vec<Neighbour>,
+    segments: Vec<(u32, crate::geometry::Segment)>,
+}
+
+impl RabScratch {
+    fn gather(&mut self, me: usize, r: Vec2, range: f64, walls: &Walls, bodies: &Bodies) {
+        self.bodies.clear();
+        self.segments.clear();
+        let h = Vec2::new(range, range);
+        bodies.near(r - h, r + h, |j| {
+            let j = j as usize;
+            if j == me {
+                return;
+            }
+            let c = bodies.centre(j);
+            let rad = bodies.radius(j);
+            let dist = (c - r).norm();
+            if dist <= range + rad {
+                self.bodies.push(Neighbour { index: j, centre: c, radius: rad, dist });
+            }
+        });
+        walls.near(r - h, r + h, |k, seg| {
+            if seg.distance(r) <= range {
+                self.segments.push((k, *seg));
+            }
+        });
+    }
+}
+
 /// The medium: parameters plus the measured noise table.
 #[derive(Debug, Clone)]
 pub struct RabMedium {
@@ -106,7 +148,7 @@ fn disc_specular_point(s: Vec2, r: Vec2, c: Vec2, a: f64) -> Option<(Vec2, f64)>
         return None;
     }
     let mut q = c + n * a;
-    for _ in 0..6 {
+    for _ in 0..4 {
         let u1 = (s - q).normalized();
         let u2 = (r - q).normalized();
         let m = (u1 + u2).normalized();
@@ -192,26 +234,67 @@ impl RabMedium {
         rng: &mut R,
         out: &mut Vec<Detection>,
     ) {
+        self.receive_with(me, poses, walls, bodies, rng, out, &mut RabScratch::default());
+    }
+
+    /// [`Self::receive`] with reusable buffers (no allocation once they are warm).
+    #[allow(clippy::too_many_arguments)]
+    pub fn receive_with<R: Rng + ?Sized>(
+        &self,
+        me: usize,
+        poses: &[Pose],
+        walls: &Walls,
+        bodies: &Bodies,
+        rng: &mut R,
+        out: &mut Vec<Detection>,
+        scratch: &mut RabScratch,
+    ) {
         out.clear();
         let p = &self.params;
         if !p.enabled {
             return;
         }
+        let _ = poses;
         let pose = &poses[me];
         let r = pose.position();
         let me_id = me as RobotId;
         let own_sigma = p.own_range_sigma;
+        let range = p.range_m;
+
+        // The receiver's neighbourhood, gathered once: every body and wall segment
+        // within range (all paths of length <= range stay within it).
+        scratch.gather(me, r, range, walls, bodies);
+        let near = &scratch.bodies;
+        let segs = &scratch.segments;
+        // whether a body (other than `skip`) cuts the segment a -> b (both within range
+        // of the receiver r; a body farther from r than both ends cannot cut it)
+        let body_blocks = |a: Vec2, b: Vec2, skip: [usize; 3]| {
+            let d = b - a;
+            let l2 = d.norm2();
+            let reach = (a - r).norm().max((b - r).norm());
+            near.iter().any(|nb| {
+                if nb.dist - nb.radius > reach || skip.contains(&nb.index) {
+                    return false;
+                }
+                let t = if l2 > 0.0 { ((nb.centre - a).dot(d) / l2).clamp(0.0, 1.0) } else { 0.0 };
+                (a + d * t - nb.centre).norm2() < nb.radius * nb.radius
+            })
+        };
+        // whether a wall segment (other than two skipped) cuts a -> b
+        let wall_blocks = |a: Vec2, b: Vec2, skip_a: Option<u32>, skip_b: Option<u32>| {
+            segs.iter().any(|&(k, seg)| Some(k) != skip_a && Some(k) != skip_b && seg.intersects(a, b))
+        };
 
         // Own signal returned by walls: path 2d, calibrated so a wall reads d.
         if p.own_returns {
-            let max_d = 0.5 * p.range_m * p.wall_reflectivity;
+            let max_d = 0.5 * range * p.wall_reflectivity;
             walls.returns(r, max_d, |q, d, seg| {
                 let (pa, pb) = walls.neighbours(seg);
                 let s = walls.segments()[seg as usize];
                 let at_vertex = (q - s.a).norm2() == 0.0 || (q - s.b).norm2() == 0.0;
                 let skip_other =
                     if at_vertex { if (q - s.a).norm2() == 0.0 { pa } else { pb } } else { None };
-                if walls.blocks(r, q, Some(seg), skip_other) || bodies.blocks(r, q, [me, me, me]) {
+                if wall_blocks(r, q, Some(seg), skip_other) || body_blocks(r, q, [me, me, me]) {
                     return;
                 }
                 let id = walls.id(seg);
@@ -222,141 +305,120 @@ impl RabMedium {
             });
             // Own signal returned by other robots' bodies (convex mirrors).
             if p.body_reflectivity > 0.0 {
-                let reach = 0.5 * p.range_m;
-                let rr = Vec2::new(reach, reach);
-                bodies.near(r - rr, r + rr, |j| {
-                    let j = j as usize;
-                    if j == me {
-                        return;
-                    }
-                    let c = bodies.centre(j);
-                    let a = bodies.radius(j);
-                    let dc = (c - r).norm();
+                for nb in near.iter() {
+                    let (j, c, a) = (nb.index, nb.centre, nb.radius);
+                    let dc = nb.dist;
                     let d = dc - a;
-                    if d <= 0.0 {
-                        return;
+                    if d <= 0.0 || d > 0.5 * range {
+                        continue;
                     }
                     let q = c + (r - c) * (a / dc);
                     let l_eq = convex_equivalent_path(d, d, a, 1.0);
                     // calibrated on walls: reads (L_eq / 2) rho_wall / rho_body
                     let est_true = 0.5 * l_eq * p.wall_reflectivity / p.body_reflectivity;
-                    if 2.0 * est_true / p.wall_reflectivity > p.range_m
-                        || walls.blocks(r, q, None, None)
-                        || bodies.blocks(r, q, [me, j, j])
+                    if 2.0 * est_true / p.wall_reflectivity > range
+                        || wall_blocks(r, q, None, None)
+                        || body_blocks(r, q, [me, j, j])
                     {
-                        return;
+                        continue;
                     }
                     let z: f64 = StandardNormal.sample(rng);
                     let est = est_true * (own_sigma * z).exp();
                     out.push(self.detect(pose, q, est, 2.0 * d, me_id, Provenance::Body(j as RobotId), rng));
-                });
+                }
             }
         }
 
         // Other robots' messages.
-        let range = p.range_m;
-        let rr = Vec2::new(range, range);
         let k_body = range * p.body_reflectivity * 0.5 * bodies.max_radius();
-        let body_reach = k_body.sqrt(); // `near` widens by the body radius
-        bodies.near(r - rr, r + rr, |si| {
-            let si = si as usize;
-            if si == me {
-                return;
-            }
-            let s = bodies.centre(si);
-            let sid = si as RobotId;
-            let dist = (s - r).norm();
+        let sqrt_k = k_body.sqrt();
+        for sn in near.iter() {
+            let (si, s, dist) = (sn.index, sn.centre, sn.dist);
             if dist > range {
-                return;
+                continue;
             }
+            let sid = si as RobotId;
             // direct path
-            if !walls.blocks(s, r, None, None) && !bodies.blocks(s, r, [me, si, si]) {
+            if !wall_blocks(s, r, None, None) && !body_blocks(s, r, [me, si, si]) {
                 let est = self.noisy_range(dist, rng);
                 out.push(self.detect(pose, s, est, dist, sid, Provenance::Direct, rng));
             }
             if !p.reflections {
-                return;
+                continue;
             }
             // wall reflections: image of the sender across each segment's line
-            let mid = (s + r) * 0.5;
-            let h = Vec2::new(0.5 * range, 0.5 * range);
-            walls.near(mid - h, mid + h, |k, seg| {
+            for &(k, seg) in segs.iter() {
                 let e = seg.b - seg.a;
                 let el = e.norm();
                 if el == 0.0 {
-                    return;
+                    continue;
                 }
                 let n = e.perp() * (1.0 / el);
                 let ds = (s - seg.a).dot(n);
                 let dr = (r - seg.a).dot(n);
                 if ds * dr <= 0.0 {
-                    return; // not on the same side
+                    continue; // not on the same side
                 }
                 let img = mirror_point(s, seg.a, n);
                 let path = (img - r).norm();
                 if path / p.wall_reflectivity > range {
-                    return;
+                    continue;
                 }
                 let den = (img - r).dot(n);
                 if den == 0.0 {
-                    return;
+                    continue;
                 }
                 let t = (seg.a - r).dot(n) / den;
                 if !(0.0 < t && t < 1.0) {
-                    return;
+                    continue;
                 }
                 let q = r + (img - r) * t;
                 let u = (q - seg.a).dot(e) / (el * el);
                 if !(0.0..=1.0).contains(&u) {
-                    return;
+                    continue;
                 }
-                if walls.blocks(s, q, Some(k), None)
-                    || walls.blocks(q, r, Some(k), None)
-                    || bodies.blocks(s, q, [me, si, si])
-                    || bodies.blocks(q, r, [me, si, si])
+                if wall_blocks(s, q, Some(k), None)
+                    || wall_blocks(q, r, Some(k), None)
+                    || body_blocks(s, q, [me, si, si])
+                    || body_blocks(q, r, [me, si, si])
                 {
-                    return;
+                    continue;
                 }
                 let est = self.noisy_range(path / p.wall_reflectivity, rng);
                 out.push(self.detect(pose, q, est, path, sid, Provenance::Wall(walls.id(k)), rng));
-            });
-            // body reflections: only bodies near the receiver or the sender can give
-            // a strong enough return (d_s d_r <= range rho f, module docs)
+            }
+            // body reflections: only a body near the receiver or near the sender can
+            // return enough (d_s d_r <= range rho f, module docs)
             if p.body_reflectivity > 0.0 {
-                let bh = Vec2::new(body_reach, body_reach);
-                let sqrt_k = k_body.sqrt();
-                let mut visit = |b: usize, near_receiver: bool| {
-                    if b == me || b == si {
-                        return;
+                for bn in near.iter() {
+                    let (b, c, a) = (bn.index, bn.centre, bn.radius);
+                    if b == si {
+                        continue;
                     }
-                    let c = bodies.centre(b);
-                    let a = bodies.radius(b);
-                    let d_r_surface = (c - r).norm() - a;
-                    // each body is handled from one side only (unique visit)
-                    if near_receiver != (d_r_surface <= sqrt_k) {
-                        return;
+                    // l_eq >= 2 d_s d_r / a: too weak unless d_s d_r <= range rho a / 2
+                    let d_r_surface = bn.dist - a;
+                    if d_r_surface > sqrt_k && d_r_surface * ((c - s).norm() - a) > k_body {
+                        continue;
                     }
-                    let Some((q, cos_i)) = disc_specular_point(s, r, c, a) else { return };
+                    let Some((q, cos_i)) = disc_specular_point(s, r, c, a) else { continue };
                     let d_s = (s - q).norm();
                     let d_r = (r - q).norm();
                     let l_eq = convex_equivalent_path(d_s, d_r, a, cos_i);
                     if l_eq / p.body_reflectivity > range {
-                        return;
+                        continue;
                     }
-                    if walls.blocks(s, q, None, None)
-                        || walls.blocks(q, r, None, None)
-                        || bodies.blocks(s, q, [me, si, b])
-                        || bodies.blocks(q, r, [me, si, b])
+                    if wall_blocks(s, q, None, None)
+                        || wall_blocks(q, r, None, None)
+                        || body_blocks(s, q, [me, si, b])
+                        || body_blocks(q, r, [me, si, b])
                     {
-                        return;
+                        continue;
                     }
                     let est = self.noisy_range(l_eq / p.body_reflectivity, rng);
                     out.push(self.detect(pose, q, est, d_s + d_r, sid, Provenance::Body(b as RobotId), rng));
-                };
-                bodies.near(r - bh, r + bh, |b| visit(b as usize, true));
-                bodies.near(s - bh, s + bh, |b| visit(b as usize, false));
+                }
             }
-        });
+        }
 
         // Losses, arbitrary delivery order, cap.
         if p.loss_probability > 0.0 {

@@ -9,7 +9,7 @@ use crate::bodies::Bodies;
 use crate::geometry::{Pose, Vec2, sweep_disc_disc, sweep_disc_segment};
 use crate::ir::{IrModel, IrScratch};
 use crate::kinematics::{actual_wheels, body_speeds, integrate};
-use crate::rab::{Detection, RabMedium};
+use crate::rab::{Detection, RabMedium, RabScratch};
 use crate::spec::{RobotSpec, WorldSpec};
 use crate::walls::{SegmentId, Walls};
 use rand::SeedableRng;
@@ -80,6 +80,7 @@ struct Agent {
     detections: Vec<Detection>,
     readings: Vec<RabReading>,
     ir_scratch: IrScratch,
+    rab_scratch: RabScratch,
 }
 
 /// Errors in a world description the simulator cannot run.
@@ -261,6 +262,7 @@ impl Simulation {
                 detections: Vec::new(),
                 readings: Vec::new(),
                 ir_scratch: IrScratch::default(),
+                rab_scratch: RabScratch::default(),
             })
             .collect();
         let states = spec
@@ -617,7 +619,15 @@ impl SenseCtx<'_> {
         let pose = &self.poses[i];
         let ir_raw =
             self.ir.sense(pose, i, self.walls, self.bodies, &mut agent.ir_rng, &mut agent.ir_scratch);
-        self.rab.receive(i, self.poses, self.walls, self.bodies, &mut agent.rab_rng, &mut agent.detections);
+        self.rab.receive_with(
+            i,
+            self.poses,
+            self.walls,
+            self.bodies,
+            &mut agent.rab_rng,
+            &mut agent.detections,
+            &mut agent.rab_scratch,
+        );
         agent.readings.clear();
         agent.readings.extend(agent.detections.iter().map(|d| d.reading));
         let readings = Readings { dt_s: self.dt, ir_raw, rab: &agent.readings, self_id: i as RobotId };
