@@ -9,6 +9,7 @@ use std::process::ExitCode;
 use wallfollow_experiment::report::{ReportError, run_paper_study, write_paper_report};
 use wallfollow_experiment::run::{RunOptions, run_to_dir};
 use wallfollow_experiment::scenario::{self, ScenarioError};
+use wallfollow_experiment::sweep::{self, SweepError};
 
 /// Multi-robot wall following on simulated e-puck robots, after "Wall-following
 /// Control of Multi-Robot Based on Moving Target Tracking and Obstacle Avoidance".
@@ -28,6 +29,8 @@ Examples:
       one leader following walls (paper Fig. 4); plot in out/fig4/trajectory.svg
   wallfollow run scenarios/paper-fig4.toml --out out/r6 --set robots.leader.wall_follow.distance_m=0.06
   wallfollow validate scenarios/paper-fig4.toml
+  wallfollow sweep sweeps/paper-mirror.toml --out out/mirror
+      a parameter sweep over seeds, in parallel and resumable (docs/campaigns.md)
 
 Exit codes: 0 success, 2 invalid input (nothing is written), 1 other failures.";
 
@@ -70,6 +73,16 @@ enum Command {
         #[command(subcommand)]
         which: Report,
     },
+    /// Run a parameter sweep: every grid point of a sweep spec times every seed, in
+    /// parallel; writes DIR/results.csv (one row per run). Killed and started
+    /// again, it resumes (docs/campaigns.md).
+    Sweep(SweepArgs),
+    /// Join the output directories of a sweep's shards into one results.csv,
+    /// checking that no run is missing or duplicated.
+    Merge(MergeArgs),
+    /// Plot a metric of a sweep against a parameter (mean and interquartile range
+    /// over the seeds) as SVG.
+    Plot(PlotArgs),
     /// Check a scenario (with overrides) without running it.
     Validate {
         /// The scenario file (TOML).
@@ -122,7 +135,8 @@ enum Report {
 /// Input errors exit with 2, everything else with 1.
 fn exit_code(e: &anyhow::Error) -> u8 {
     let input = e.downcast_ref::<ScenarioError>().is_some()
-        || matches!(e.downcast_ref::<ReportError>(), Some(ReportError::Scenario(_)));
+        || matches!(e.downcast_ref::<ReportError>(), Some(ReportError::Scenario(_)))
+        || e.downcast_ref::<SweepError>().is_some_and(SweepError::is_input);
     if input { 2 } else { 1 }
 }
 
@@ -185,6 +199,26 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
+        Command::Sweep(args) => sweep_command(args),
+        Command::Merge(args) => {
+            let r = sweep::merge(&args.dirs, &args.out)?;
+            println!("merged {} shard(s): {} runs; wrote {}", args.dirs.len(), r.runs, r.results.display());
+            if r.failed > 0 {
+                anyhow::bail!(
+                    "{} of {} runs failed (status \"failed\" in {})",
+                    r.failed,
+                    r.runs,
+                    r.results.display()
+                );
+            }
+            Ok(())
+        }
+        Command::Plot(args) => {
+            let req =
+                sweep::PlotRequest { dir: args.dir, x: args.x, y: args.y, group: args.group, out: args.out };
+            println!("plot: {}", sweep::plot(&req)?.display());
+            Ok(())
+        }
         Command::Validate { scenario, set } => {
             let set = scenario::parse_overrides(&scenario, &set)?;
             let s = scenario::load(&scenario, &set, None)?;
@@ -199,4 +233,133 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+#[derive(clap::Args, Debug)]
+struct SweepArgs {
+    /// The sweep spec (TOML): `base` scenario, `seeds = [...]` or `replicates = N`,
+    /// `[set]` overrides for every run, `[grid]` of dotted paths to lists of values.
+    spec: PathBuf,
+    /// Output directory: results.csv, journal.jsonl, sweep.json, timing.csv. Runs
+    /// already in its journal are skipped, so the same command resumes a killed sweep.
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Runs at a time [default: all cores].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..), conflicts_with = "slurm")]
+    jobs: Option<u32>,
+    /// Run only slice K of N (the runs whose index mod N is K; K from 0, as
+    /// $SLURM_ARRAY_TASK_ID); join the slices with `wallfollow merge`.
+    #[arg(long, value_name = "K/N", conflicts_with = "slurm")]
+    shard: Option<String>,
+    /// Keep each run's full outputs (summary.json, logs, plots) in DIR/runs/<id>/.
+    #[arg(long)]
+    keep_runs: bool,
+    /// Run again the runs recorded as failed.
+    #[arg(long)]
+    retry_failed: bool,
+    /// Instead of running, write an sbatch job array (one task per shard) and a
+    /// merge job to DIR/slurm/.
+    #[arg(long)]
+    slurm: bool,
+    /// Array tasks (shards) for --slurm [default: the number of runs, at most 32].
+    #[arg(long, value_name = "N", requires = "slurm", value_parser = clap::value_parser!(u32).range(1..))]
+    array_size: Option<u32>,
+    /// CPUs per array task for --slurm (runs at a time in each task).
+    #[arg(long, value_name = "N", requires = "slurm", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    cpus_per_task: u32,
+    /// An extra #SBATCH option for --slurm, e.g. --sbatch=--partition=short. Repeatable.
+    #[arg(long = "sbatch", value_name = "OPTION", requires = "slurm", allow_hyphen_values = true)]
+    sbatch: Vec<String>,
+    /// With --slurm: submit the array and the merge job (`afterok`) with sbatch.
+    #[arg(long, requires = "slurm")]
+    submit: bool,
+}
+
+#[derive(clap::Args, Debug)]
+struct MergeArgs {
+    /// The shards' output directories.
+    #[arg(required = true, value_name = "DIR")]
+    dirs: Vec<PathBuf>,
+    /// Directory for the merged results.csv (and journal, timing.csv).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+}
+
+#[derive(clap::Args, Debug)]
+struct PlotArgs {
+    /// A sweep's output directory (with results.csv).
+    dir: PathBuf,
+    /// The parameter along x: a grid parameter's dotted path, or `seed`.
+    #[arg(long, value_name = "PARAM")]
+    x: String,
+    /// The metric along y, a results.csv column such as `follower.zigzag_rms_m`.
+    #[arg(long, value_name = "METRIC")]
+    y: String,
+    /// A parameter whose values get one series each.
+    #[arg(long, value_name = "PARAM")]
+    group: Option<String>,
+    /// The SVG file [default: DIR/plot-<METRIC>-vs-<PARAM>.svg].
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
+}
+
+fn sweep_command(a: SweepArgs) -> anyhow::Result<()> {
+    let spec = sweep::Spec::load(&a.spec)?;
+    if a.slurm {
+        let exe = std::env::current_exe().context("cannot locate the wallfollow binary")?;
+        let array_size = a.array_size.map_or(spec.runs().clamp(1, 32), |n| n as usize);
+        let opts = sweep::slurm::SlurmOptions {
+            array_size,
+            cpus_per_task: a.cpus_per_task as usize,
+            sbatch_args: a.sbatch,
+            exe,
+        };
+        let scripts = sweep::slurm::write_scripts(&spec, &a.out, &opts)?;
+        println!(
+            "wrote {} ({} tasks) and {}",
+            scripts.array.display(),
+            scripts.shards,
+            scripts.merge.display()
+        );
+        if a.submit {
+            let (array, merge) = sweep::slurm::submit(&scripts)?;
+            println!("submitted array job {array} and merge job {merge} (afterok:{array})");
+            println!("results: {}", scripts.out.join("results.csv").display());
+        }
+        return Ok(());
+    }
+    let mut opts =
+        sweep::SweepOptions { keep_runs: a.keep_runs, retry_failed: a.retry_failed, ..Default::default() };
+    if let Some(j) = a.jobs {
+        opts.jobs = j as usize;
+    }
+    if let Some(text) = &a.shard {
+        opts.shard = sweep::Shard::parse_for(text, &a.spec)?;
+    }
+    let r = sweep::run_sweep(&spec, &a.out, &opts, &sweep::Bar::new())?;
+    let per_run = |s: f64| if r.ran > 0 { s / r.ran as f64 * 1e3 } else { 0.0 };
+    println!(
+        "{}: {} runs (shard {}): {} run now, {} already done, {} failed; {:.2} s with {} jobs \
+         (per run: {:.2} ms simulating, {:.3} ms building the scenario); wrote {}",
+        a.spec.display(),
+        r.runs,
+        opts.shard,
+        r.ran,
+        r.skipped,
+        r.failed,
+        r.wall_s,
+        opts.jobs,
+        per_run(r.sim_s),
+        per_run(r.setup_s),
+        r.results.display()
+    );
+    if r.failed > 0 {
+        anyhow::bail!(
+            "{} of {} runs failed (status \"failed\" in {})",
+            r.failed,
+            r.runs,
+            r.results.display()
+        );
+    }
+    Ok(())
 }

@@ -10,3 +10,4 @@ mod determinism;
 mod help;
 mod outputs;
 mod overrides;
+mod sweep;

@@ -2,3 +2,4 @@
 //! One integration-test binary for the crate (fast links on small machines).
 
 mod paper;
+mod sweep;

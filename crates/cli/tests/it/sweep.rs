@@ -1,0 +1,197 @@
+//! `wallfollow sweep`, `merge` and `plot`: bad input exits 2 before any run with one
+//! line naming the spec and the key; failed runs exit 1 and are recorded; shards
+//! merge into the results of one run; Slurm scripts.
+
+use crate::common::{TempDir, assert_success, read_string, shipped, stderr, stdout, wallfollow};
+use std::path::{Path, PathBuf};
+
+/// A sweep of paper-fig4 with 1 s runs: 2 grid points × 2 seeds.
+fn spec_text(grid: &str) -> String {
+    format!(
+        "base = {:?}\nseeds = [1, 2]\n[set]\n\"experiment.duration_s\" = 1.0\n[grid]\n{grid}\n",
+        shipped("paper-fig4.toml").display().to_string()
+    )
+}
+
+const GRID: &str = "\"robots.leader.wall_follow.distance_m\" = [0.05, 0.06]";
+
+fn sweep(spec: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let mut args: Vec<String> =
+        vec!["sweep".into(), spec.display().to_string(), "--out".into(), out.display().to_string()];
+    args.extend(extra.iter().map(|s| s.to_string()));
+    wallfollow(&args)
+}
+
+/// Exit 2, one line on stderr that contains every needle, nothing written.
+#[track_caller]
+fn assert_bad(o: &std::process::Output, out: &Path, needles: &[&str]) {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "expected exit 2, got {:?}\nstderr: {err}", o.status.code());
+    assert_eq!(err.trim_end().lines().count(), 1, "one line expected: {err}");
+    for n in needles {
+        assert!(err.contains(n), "{n:?} missing from: {err}");
+    }
+    assert!(!out.exists(), "{} was written on bad input", out.display());
+}
+
+#[test]
+fn bad_specs_exit_2_naming_spec_key_and_line() {
+    let tmp = TempDir::new("sweep-bad");
+    let out = tmp.join("out");
+    let cases: Vec<(&str, String, Vec<&str>)> = vec![
+        (
+            "unknown path",
+            spec_text("\"robots.leader.wall_follow.distanse_m\" = [0.05]"),
+            vec![":6:", "grid.robots.leader.wall_follow.distanse_m = 0.05", "unknown field"],
+        ),
+        (
+            "unknown robot",
+            spec_text("\"robots.leadr.wall_follow.distance_m\" = [0.05]"),
+            vec![":6:", "grid.robots.leadr.wall_follow.distance_m", "unknown robot \"leadr\""],
+        ),
+        (
+            "empty grid",
+            spec_text("\"media.rab.reflections\" = []"),
+            vec![":6:", "grid.media.rab.reflections", "empty list"],
+        ),
+        (
+            "wrong type",
+            spec_text("\"media.rab.reflections\" = [true, \"yes\"]"),
+            vec![":6:", "grid.media.rab.reflections = \"yes\"", "expected a boolean"],
+        ),
+        (
+            "wrong type in set",
+            spec_text(GRID).replace("= 1.0", "= \"long\""),
+            vec![":4:", "set.experiment.duration_s"],
+        ),
+        (
+            "not a list",
+            spec_text("\"media.rab.reflections\" = true"),
+            vec![":6:", "grid.media.rab.reflections", "list of values"],
+        ),
+        ("unknown key", spec_text(GRID).replace("seeds =", "seedz ="), vec![":2:", "seedz", "unknown key"]),
+        ("bad seeds", spec_text(GRID).replace("[1, 2]", "[1, 1]"), vec![":2:", "seeds", "twice"]),
+        ("syntax", spec_text(GRID).replace("[grid]", "[grid"), vec![":5:", "TOML syntax error"]),
+        ("missing base", "seeds = [1]\n".to_owned(), vec!["base", "required"]),
+        (
+            "unreadable base",
+            "base = \"nope.toml\"\n".to_owned(),
+            vec![":1:", "base", "cannot read the base scenario"],
+        ),
+    ];
+    for (what, text, needles) in cases {
+        let spec = tmp.write("spec.toml", &text);
+        let o = sweep(&spec, &out, &[]);
+        let mut all = vec!["spec.toml"];
+        all.extend(needles);
+        assert_bad(&o, &out, &all);
+        assert!(stderr(&o).starts_with(&format!("error: {}", spec.display())), "{what}: {}", stderr(&o));
+    }
+    let o = sweep(&tmp.join("absent.toml"), &out, &[]);
+    assert_bad(&o, &out, &["absent.toml", "cannot read the sweep spec"]);
+}
+
+#[test]
+fn bad_shards_exit_2() {
+    let tmp = TempDir::new("sweep-shard");
+    let spec = tmp.write("spec.toml", &spec_text(GRID));
+    let out = tmp.join("out");
+    for bad in ["3/2", "0/0", "x", "2/2", "1"] {
+        let o = sweep(&spec, &out, &["--shard", bad]);
+        assert_bad(&o, &out, &["spec.toml", &format!("--shard \"{bad}\"")]);
+    }
+    let o = sweep(&spec, &out, &["--jobs", "0"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+}
+
+#[test]
+fn sweep_shards_merge_and_plot() {
+    let tmp = TempDir::new("sweep-ok");
+    let spec = tmp.write("spec.toml", &spec_text(GRID));
+    let local = tmp.join("local");
+    let o = sweep(&spec, &local, &["--jobs", "2"]);
+    assert_success(&o, "sweep");
+    assert!(stdout(&o).contains("4 run now, 0 already done, 0 failed"), "{}", stdout(&o));
+    assert!(stderr(&o).is_empty(), "no progress bar when stderr is not a terminal: {}", stderr(&o));
+    let csv = read_string(&local.join("results.csv"));
+    assert_eq!(csv.lines().count(), 5);
+
+    let o = sweep(&spec, &local, &[]);
+    assert_success(&o, "sweep again");
+    assert!(stdout(&o).contains("0 run now, 4 already done"), "{}", stdout(&o));
+
+    let shards: Vec<PathBuf> = (0..3).map(|k| tmp.join(format!("shard-{k}"))).collect();
+    for (k, d) in shards.iter().enumerate() {
+        assert_success(&sweep(&spec, d, &["--shard", &format!("{k}/3"), "--jobs", "1"]), "shard");
+    }
+    let merged = tmp.join("merged");
+    let mut args: Vec<String> = vec!["merge".into()];
+    args.extend(shards.iter().map(|d| d.display().to_string()));
+    args.extend(["--out".into(), merged.display().to_string()]);
+    assert_success(&wallfollow(&args), "merge");
+    assert_eq!(csv, read_string(&merged.join("results.csv")), "merged shards = local sweep");
+
+    // a missing shard
+    let o = wallfollow([
+        "merge",
+        &shards[0].display().to_string(),
+        &shards[1].display().to_string(),
+        "--out",
+        &tmp.join("partial").display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("1 of 4 runs missing") && stderr(&o).contains("0002"), "{}", stderr(&o));
+
+    // plots
+    let svg = tmp.join("p.svg");
+    let o = wallfollow([
+        "plot",
+        &local.display().to_string(),
+        "--x",
+        "robots.leader.wall_follow.distance_m",
+        "--y",
+        "leader.wall_distance_error_rms_m",
+        "--out",
+        &svg.display().to_string(),
+    ]);
+    assert_success(&o, "plot");
+    assert!(read_string(&svg).starts_with("<svg"));
+    let o = wallfollow(["plot", &local.display().to_string(), "--x", "seed", "--y", "leader.nope"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--y leader.nope: no such metric"), "{}", stderr(&o));
+}
+
+#[test]
+fn failed_runs_are_recorded_and_exit_1() {
+    let tmp = TempDir::new("sweep-fail");
+    // a negative distance is not allowed: that point's runs fail, the others run
+    let spec = tmp.write("spec.toml", &spec_text("\"robots.leader.wall_follow.distance_m\" = [0.05, -0.05]"));
+    let out = tmp.join("out");
+    let o = sweep(&spec, &out, &[]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("2 of 4 runs failed"), "{}", stderr(&o));
+    let csv = read_string(&out.join("results.csv"));
+    let rows: Vec<&str> = csv.lines().collect();
+    assert!(rows[1].starts_with("0000,0.05,1,ok,"), "{}", rows[1]);
+    assert!(rows[3].starts_with("0002,-0.05,1,failed,") && rows[3].contains("distance_m"), "{}", rows[3]);
+}
+
+#[test]
+fn slurm_scripts_are_written() {
+    let tmp = TempDir::new("sweep-slurm");
+    let spec = tmp.write("spec.toml", &spec_text(GRID));
+    let out = tmp.join("cluster");
+    let o = sweep(&spec, &out, &["--slurm", "--array-size", "3", "--sbatch=--time=00:05:00"]);
+    assert_success(&o, "sweep --slurm");
+    let array = read_string(&out.join("slurm/sweep.sbatch"));
+    assert!(
+        array.contains("#SBATCH --array=0-2\n") && array.contains("#SBATCH --time=00:05:00\n"),
+        "{array}"
+    );
+    assert!(array.contains("--shard \"$K/3\""), "{array}");
+    let merge = read_string(&out.join("slurm/merge.sbatch"));
+    assert!(merge.contains("/shard-2' \\\n  --out "), "{merge}");
+    assert!(!out.join("results.csv").exists(), "--slurm runs nothing here");
+    let o = sweep(&spec, &out, &["--array-size", "3"]);
+    assert_eq!(o.status.code(), Some(2), "--array-size needs --slurm");
+}

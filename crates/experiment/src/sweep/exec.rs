@@ -1,0 +1,438 @@
+//! Running a sweep (or one shard of it) in parallel, resuming from the journal.
+
+use std::collections::BTreeMap;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+use rayon::prelude::*;
+
+use super::journal::{self, JOURNAL, Journal, Manifest, Record, Status};
+use super::spec::{Shard, Spec};
+use super::{SweepError, io_err};
+use crate::run::{self, RunError, RunOptions, RunResult};
+use crate::scenario::Scenario;
+
+/// How to run a sweep.
+#[derive(Debug, Clone, Copy)]
+pub struct SweepOptions {
+    /// Runs at a time (worker threads), >= 1.
+    pub jobs: usize,
+    /// The slice of the sweep to run.
+    pub shard: Shard,
+    /// Keep each run's full outputs in `DIR/runs/<id>/`.
+    pub keep_runs: bool,
+    /// Run again the runs the journal records as failed.
+    pub retry_failed: bool,
+}
+
+impl Default for SweepOptions {
+    fn default() -> Self {
+        let jobs = std::thread::available_parallelism().map_or(1, usize::from);
+        SweepOptions { jobs, shard: Shard::ALL, keep_runs: false, retry_failed: false }
+    }
+}
+
+/// What a sweep did.
+#[derive(Debug, Clone)]
+pub struct SweepReport {
+    /// Runs in this shard.
+    pub runs: usize,
+    /// Runs found finished in the journal and skipped.
+    pub skipped: usize,
+    /// Runs run now.
+    pub ran: usize,
+    /// Runs recorded as failed, in all of results.csv (earlier ones included).
+    pub failed: usize,
+    /// Grid points whose scenario is invalid (their runs are recorded as failed),
+    /// with the error.
+    pub invalid_points: Vec<(usize, String)>,
+    /// The results file.
+    pub results: PathBuf,
+    /// Wall-clock seconds of the whole call.
+    pub wall_s: f64,
+    /// Seconds spent simulating, summed over the runs run now.
+    pub sim_s: f64,
+    /// Seconds spent building scenarios, summed over the runs run now.
+    pub setup_s: f64,
+}
+
+/// Hears how a sweep goes; called from worker threads.
+pub trait Progress: Sync {
+    /// Before the first run: runs in the shard, and how many are already done.
+    fn start(&self, _runs: usize, _done: usize) {}
+    /// A run finished and is in the journal.
+    fn finished(&self, _record: &Record) {}
+    /// A warning for the user (invalid grid points, unreadable journal lines).
+    fn warn(&self, _message: &str) {}
+    /// After the last run.
+    fn end(&self) {}
+}
+
+/// Says nothing.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Quiet;
+
+impl Progress for Quiet {}
+
+/// A progress bar on stderr (done/total, rate and ETA), hidden when stderr is not a
+/// terminal; warnings and the first failures are printed on stderr either way.
+#[derive(Debug)]
+pub struct Bar {
+    bar: indicatif::ProgressBar,
+    failures: AtomicUsize,
+}
+
+/// Failed runs printed one by one; later ones are only counted.
+const SHOWN_FAILURES: usize = 10;
+
+impl Bar {
+    /// A bar on stderr.
+    pub fn new() -> Bar {
+        let bar = indicatif::ProgressBar::with_draw_target(None, indicatif::ProgressDrawTarget::stderr());
+        let style = indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{wide_bar}] {pos}/{len} runs  {per_sec}  ETA {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .progress_chars("=> ");
+        bar.set_style(style);
+        Bar { bar, failures: AtomicUsize::new(0) }
+    }
+}
+
+impl Default for Bar {
+    fn default() -> Self {
+        Bar::new()
+    }
+}
+
+impl Progress for Bar {
+    fn start(&self, runs: usize, done: usize) {
+        self.bar.set_length(runs as u64);
+        self.bar.set_position(done as u64);
+        self.bar.reset_eta();
+        self.bar.enable_steady_tick(Duration::from_millis(250));
+    }
+
+    fn finished(&self, record: &Record) {
+        if record.status == Status::Failed {
+            let n = self.failures.fetch_add(1, Ordering::Relaxed);
+            let error = record.error.as_deref().unwrap_or("");
+            if n < SHOWN_FAILURES {
+                self.bar.suspend(|| eprintln!("run {} (seed {}) failed: {error}", record.run, record.seed));
+            } else if n == SHOWN_FAILURES {
+                self.bar.suspend(|| eprintln!("more runs failed: see the status column of results.csv"));
+            }
+        }
+        self.bar.inc(1);
+    }
+
+    fn warn(&self, message: &str) {
+        self.bar.suspend(|| eprintln!("warning: {message}"));
+    }
+
+    fn end(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+/// Runs a scenario: the real thing ([`run::simulate`], or [`run::run_to_dir`] to keep
+/// the outputs); tests substitute one that panics.
+pub(crate) type Runner = dyn Fn(&Scenario, Option<&Path>) -> Result<RunResult, RunError> + Sync;
+
+fn real_runner(s: &Scenario, dir: Option<&Path>) -> Result<RunResult, RunError> {
+    match dir {
+        Some(d) => run::run_to_dir(s, d, RunOptions { threads: 1, logs: true, plots: true }),
+        None => run::simulate(s, 1),
+    }
+}
+
+/// Runs the runs of `opts.shard` that `out`'s journal does not hold, `opts.jobs` at a
+/// time, appending each to the journal as it finishes and rewriting results.csv
+/// (atomically) now and then and at the end.
+///
+/// Every grid point is validated first ([`Spec::validate`]): a bad path or a value
+/// of the wrong type stops everything before any run starts or anything is written.
+///
+/// # Errors
+/// Input errors ([`SweepError::is_input`]): the spec or `out` (which holds another
+/// sweep or shard); else I/O. Failed runs are not errors: they are counted in
+/// [`SweepReport::failed`].
+pub fn run_sweep(
+    spec: &Spec,
+    out: &Path,
+    opts: &SweepOptions,
+    progress: &dyn Progress,
+) -> Result<SweepReport, SweepError> {
+    run_with(spec, out, opts, progress, &real_runner)
+}
+
+/// The state shared by the workers.
+struct Shared {
+    journal: Journal,
+    records: BTreeMap<usize, Record>,
+    last_tables: Instant,
+    tables_cost: Duration,
+}
+
+pub(crate) fn run_with(
+    spec: &Spec,
+    out: &Path,
+    opts: &SweepOptions,
+    progress: &dyn Progress,
+    runner: &Runner,
+) -> Result<SweepReport, SweepError> {
+    let t0 = Instant::now();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.jobs.max(1))
+        .thread_name(|i| format!("sweep-{i}"))
+        .build()
+        .map_err(|e| SweepError::Other(format!("cannot start {} worker threads: {e}", opts.jobs)))?;
+    let invalid_points = pool.install(|| spec.validate())?;
+
+    let manifest = Manifest {
+        format: 1,
+        fingerprint: spec.fingerprint(),
+        spec: spec.path.display().to_string(),
+        base: spec.base_path.display().to_string(),
+        runs: spec.runs(),
+        shard: opts.shard.to_string(),
+        params: spec.params.iter().map(|p| p.path.clone()).collect(),
+        robots: spec.robots.clone(),
+    };
+    prepare_dir(out, &manifest)?;
+    for (_, message) in &invalid_points {
+        progress.warn(&format!("invalid grid point, its runs are recorded as failed: {message}"));
+    }
+
+    let (journal, found, bad) = Journal::open(&out.join(JOURNAL))?;
+    if bad > 0 {
+        progress.warn(&format!("{bad} unreadable line(s) in {JOURNAL} skipped: those runs run again"));
+    }
+    let mut records = BTreeMap::new();
+    for r in found {
+        // the manifest matched, so records describe runs of this sweep; keep the
+        // last record of each run
+        if r.index < spec.runs() && opts.shard.contains(r.index) && r.seed == spec.plan(r.index).seed {
+            records.insert(r.index, r);
+        }
+    }
+    let mine: Vec<usize> = (0..spec.runs()).filter(|&i| opts.shard.contains(i)).collect();
+    let pending: Vec<usize> = mine
+        .iter()
+        .copied()
+        .filter(|i| match records.get(i) {
+            None => true,
+            Some(r) => opts.retry_failed && r.status == Status::Failed,
+        })
+        .collect();
+    let skipped = mine.len() - pending.len();
+    write_tables(out, &manifest, &records)?;
+
+    let shared =
+        Mutex::new(Shared { journal, records, last_tables: Instant::now(), tables_cost: Duration::ZERO });
+    let host = journal::host_name();
+    let runs_dir = opts.keep_runs.then(|| out.join("runs"));
+    progress.start(mine.len(), skipped);
+    let outcome = pool.install(|| {
+        pending.par_iter().try_for_each(|&index| {
+            let record = execute(spec, index, runs_dir.as_deref(), &host, runner);
+            let mut st = shared.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            st.journal.append(&record)?;
+            st.records.insert(index, record.clone());
+            // rewrite results.csv now and then: at most once a second, and never
+            // spending more than a tenth of the time on it
+            if st.last_tables.elapsed() > Duration::from_secs(1).max(st.tables_cost * 10) {
+                let t = Instant::now();
+                write_tables(out, &manifest, &st.records)?;
+                st.tables_cost = t.elapsed();
+                st.last_tables = Instant::now();
+            }
+            drop(st);
+            progress.finished(&record);
+            Ok::<(), SweepError>(())
+        })
+    });
+    progress.end();
+    let st = shared.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner);
+    write_tables(out, &manifest, &st.records)?;
+    outcome?;
+
+    let fresh: Vec<&Record> = pending.iter().filter_map(|i| st.records.get(i)).collect();
+    Ok(SweepReport {
+        runs: mine.len(),
+        skipped,
+        ran: pending.len(),
+        failed: st.records.values().filter(|r| r.status == Status::Failed).count(),
+        invalid_points,
+        results: out.join(journal::RESULTS),
+        wall_s: t0.elapsed().as_secs_f64(),
+        sim_s: fresh.iter().map(|r| r.sim_s).sum(),
+        setup_s: fresh.iter().map(|r| r.setup_s).sum(),
+    })
+}
+
+/// Creates `out`, checks that it holds this sweep and shard (or nothing yet) and
+/// writes the manifest.
+fn prepare_dir(out: &Path, manifest: &Manifest) -> Result<(), SweepError> {
+    std::fs::create_dir_all(out).map_err(io_err(out))?;
+    journal::remove_stale_temporaries(out);
+    match Manifest::read(out)? {
+        Some(old) if old.fingerprint != manifest.fingerprint => Err(SweepError::OutDir {
+            dir: out.to_path_buf(),
+            message: format!(
+                "holds another sweep (from {}; the spec, its base scenario or the seeds differ): \
+                 use another --out, or delete this directory to start over",
+                old.spec
+            ),
+        }),
+        Some(old) if old.shard != manifest.shard => Err(SweepError::OutDir {
+            dir: out.to_path_buf(),
+            message: format!(
+                "holds shard {} of this sweep, not {}: give each shard its own --out",
+                old.shard, manifest.shard
+            ),
+        }),
+        Some(old) if old == *manifest => Ok(()),
+        Some(_) => manifest.write(out),
+        None if out.join(JOURNAL).exists() => Err(SweepError::OutDir {
+            dir: out.to_path_buf(),
+            message: format!("has a {JOURNAL} but no {}: not a sweep directory", journal::MANIFEST),
+        }),
+        None => manifest.write(out),
+    }
+}
+
+fn write_tables(
+    out: &Path,
+    manifest: &Manifest,
+    records: &BTreeMap<usize, Record>,
+) -> Result<(), SweepError> {
+    let all: Vec<&Record> = records.values().collect();
+    journal::write_tables(out, &all, &manifest.params, &manifest.robots)
+}
+
+/// Runs one run and describes how it went (never panics: a panic is a failure).
+fn execute(spec: &Spec, index: usize, runs_dir: Option<&Path>, host: &str, runner: &Runner) -> Record {
+    let plan = spec.plan(index);
+    let mut setup_s = 0.0;
+    let mut sim_s = 0.0;
+    let outcome = catch_unwind(AssertUnwindSafe(|| {
+        let t = Instant::now();
+        let s = spec.scenario(plan.point, plan.seed).map_err(|e| e.to_string())?;
+        setup_s = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let dir = runs_dir.map(|d| d.join(&plan.id));
+        let result = runner(&s, dir.as_deref()).map_err(|e| format!("run failed: {e}"));
+        sim_s = t.elapsed().as_secs_f64();
+        result
+    }));
+    let (status, error, metrics) = match outcome {
+        Ok(Ok(result)) => (Status::Ok, None, journal::metrics_of(&result.summary)),
+        Ok(Err(e)) => (Status::Failed, Some(e), Default::default()),
+        Err(payload) => {
+            let msg = payload
+                .downcast_ref::<&str>()
+                .map(|s| (*s).to_owned())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "(no message)".to_owned());
+            (Status::Failed, Some(format!("panicked: {msg}")), Default::default())
+        }
+    };
+    let error = error.map(|e| e.lines().map(str::trim).collect::<Vec<_>>().join("; "));
+    Record {
+        run: plan.id,
+        index,
+        seed: plan.seed,
+        params: spec.labels(plan.point),
+        status,
+        error,
+        metrics,
+        host: host.to_owned(),
+        setup_s,
+        sim_s,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::fs;
+
+    fn tmp(tag: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("wallfollow-exec-{}-{tag}", std::process::id()));
+        let _ = fs::remove_dir_all(&d);
+        fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    fn spec(dir: &Path, grid: &str) -> Spec {
+        let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper-fig4.toml");
+        let text = format!(
+            "base = {:?}\nseeds = [1, 2]\n[set]\n\"experiment.duration_s\" = 0.5\n[grid]\n{grid}\n",
+            base.display().to_string()
+        );
+        let p = dir.join("spec.toml");
+        fs::write(&p, text).unwrap();
+        Spec::load(&p).unwrap()
+    }
+
+    #[test]
+    fn panics_and_invalid_points_are_recorded_not_fatal() {
+        let d = tmp("panic");
+        let s = spec(&d, "\"robots.leader.wall_follow.distance_m\" = [0.05, -1.0, 0.06]");
+        let runner = |sc: &Scenario, _: Option<&Path>| -> Result<RunResult, RunError> {
+            if sc.world.seed == 2 {
+                panic!("injected for seed 2");
+            }
+            run::simulate(sc, 1)
+        };
+        let opts = SweepOptions { jobs: 2, ..SweepOptions::default() };
+        let out = d.join("out");
+        let rep = run_with(&s, &out, &opts, &Quiet, &runner).unwrap();
+        assert_eq!((rep.runs, rep.ran, rep.skipped), (6, 6, 0));
+        // seed 2 panics at the two valid points; both runs of the invalid point fail
+        assert_eq!(rep.failed, 4);
+        assert_eq!(rep.invalid_points.len(), 1);
+        let csv = fs::read_to_string(out.join("results.csv")).unwrap();
+        let rows: Vec<&str> = csv.lines().collect();
+        assert_eq!(rows.len(), 7);
+        assert!(
+            rows[0].starts_with("run,robots.leader.wall_follow.distance_m,seed,status,leader."),
+            "{}",
+            rows[0]
+        );
+        assert!(rows[1].starts_with("0000,0.05,1,ok,"), "{}", rows[1]);
+        assert!(
+            rows[2].starts_with("0001,0.05,2,failed,") && rows[2].ends_with("panicked: injected for seed 2")
+        );
+        assert!(rows[3].starts_with("0002,-1.0,1,failed,") && rows[3].contains("distance_m"), "{}", rows[3]);
+        // a second call retries nothing by default, the failed ones with retry_failed
+        let rep = run_with(&s, &out, &opts, &Quiet, &runner).unwrap();
+        assert_eq!((rep.ran, rep.skipped, rep.failed), (0, 6, 4));
+        let again = SweepOptions { retry_failed: true, ..opts };
+        let rep = run_with(&s, &out, &again, &Quiet, &|sc, dir| real_runner(sc, dir)).unwrap();
+        assert_eq!((rep.ran, rep.skipped, rep.failed), (4, 2, 2));
+        let csv2 = fs::read_to_string(out.join("results.csv")).unwrap();
+        assert_eq!(csv2.lines().count(), 7, "no duplicates after a retry");
+        let _ = fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn out_dir_of_another_sweep_or_shard_is_refused() {
+        let d = tmp("outdir");
+        let a = spec(&d, "\"robots.leader.wall_follow.distance_m\" = [0.05]");
+        let out = d.join("out");
+        let opts = SweepOptions { jobs: 1, ..SweepOptions::default() };
+        run_sweep(&a, &out, &opts, &Quiet).unwrap();
+        let other = SweepOptions { shard: Shard { k: 0, n: 2 }, ..opts };
+        let e = run_sweep(&a, &out, &other, &Quiet).unwrap_err();
+        assert!(e.is_input() && e.to_string().contains("holds shard 0/1"), "{e}");
+        let b = spec(&d, "\"robots.leader.wall_follow.distance_m\" = [0.06]");
+        let e = run_sweep(&b, &out, &opts, &Quiet).unwrap_err();
+        assert!(e.is_input() && e.to_string().contains("another sweep"), "{e}");
+        let _ = fs::remove_dir_all(&d);
+    }
+}
