@@ -30,8 +30,10 @@ pub use wall_follow::{Side, WallFollow, WallFollowParams};
 /// numbered clockwise seen from above).
 pub const IR_COUNT: usize = 8;
 
-/// Identifier a robot's range & bearing board puts in every message it sends.
-pub type RobotId = u16;
+/// Identifier a robot's range & bearing board puts in every message it sends. The
+/// real e-RandB payload is 2 bytes (epuck.md), so a real swarm uses ids below 65536;
+/// the simulator allows more for swarm-scale studies.
+pub type RobotId = u32;
 
 /// One message received by the range & bearing board, as the board reports it.
 ///

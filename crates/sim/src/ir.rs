@@ -129,6 +129,11 @@ pub struct IrScratch {
 }
 
 impl IrScratch {
+    /// Buffers with room for `n` nearby walls and bodies.
+    pub fn with_capacity(n: usize) -> Self {
+        IrScratch { segments: Vec::with_capacity(n), discs: Vec::with_capacity(n), sin_cos: (0.0, 1.0) }
+    }
+
     fn gather(&mut self, pose: &Pose, me: usize, reach: f64, walls: &Walls, bodies: &Bodies) {
         self.segments.clear();
         self.discs.clear();

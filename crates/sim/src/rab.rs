@@ -87,6 +87,11 @@ pub struct RabScratch {
 }
 
 impl RabScratch {
+    /// Buffers with room for `n` neighbours and `n / 4` wall segments.
+    pub fn with_capacity(n: usize) -> Self {
+        RabScratch { bodies: Vec::with_capacity(n), segments: Vec::with_capacity(n / 4) }
+    }
+
     fn gather(&mut self, me: usize, r: Vec2, range: f64, walls: &Walls, bodies: &Bodies) {
         self.bodies.clear();
         self.segments.clear();

@@ -79,8 +79,14 @@ struct Agent {
     rab_rng: ChaCha8Rng,
     detections: Vec<Detection>,
     readings: Vec<RabReading>,
-    ir_scratch: IrScratch,
-    rab_scratch: RabScratch,
+}
+
+thread_local! {
+    /// Per-thread sensing buffers: what is near the robot being sensed. Kept per
+    /// thread rather than per robot so memory does not grow with the swarm; their
+    /// content never outlives one robot's sensing, so results do not depend on it.
+    static SCRATCH: std::cell::RefCell<(IrScratch, RabScratch)> =
+        std::cell::RefCell::new((IrScratch::with_capacity(32), RabScratch::with_capacity(128)));
 }
 
 /// Errors in a world description the simulator cannot run.
@@ -245,13 +251,23 @@ impl Simulation {
                     segment: id.segment as usize,
                 });
             }
-            for (j, o) in spec.robots.iter().enumerate().skip(i + 1) {
-                if (o.pose.position() - p).norm() < rad + o.body.radius_m {
-                    let _ = j;
-                    return Err(SimError::RobotsOverlap { a: r.name.clone(), b: o.name.clone() });
+            // other robots, through the body grid (the first overlapping pair by index)
+            let mut other = None;
+            bodies.near(p - Vec2::new(rad, rad), p + Vec2::new(rad, rad), |j| {
+                let j = j as usize;
+                let o = &spec.robots[j];
+                if j > i
+                    && (o.pose.position() - p).norm() < rad + o.body.radius_m
+                    && other.is_none_or(|k| j < k)
+                {
+                    other = Some(j);
                 }
+            });
+            if let Some(j) = other {
+                return Err(SimError::RobotsOverlap { a: r.name.clone(), b: spec.robots[j].name.clone() });
             }
         }
+        let rab_cap = if spec.rab.enabled { 64 } else { 0 };
         let agents = controllers
             .into_iter()
             .enumerate()
@@ -259,10 +275,10 @@ impl Simulation {
                 controller,
                 ir_rng: stream(spec.seed, i, Stream::Ir),
                 rab_rng: stream(spec.seed, i, Stream::Rab),
-                detections: Vec::new(),
-                readings: Vec::new(),
-                ir_scratch: IrScratch::default(),
-                rab_scratch: RabScratch::default(),
+                // room for a typical neighbourhood up front, so the buffers reach
+                // their high-water mark early (no allocation in the warm loop)
+                detections: Vec::with_capacity(rab_cap),
+                readings: Vec::with_capacity(rab_cap),
             })
             .collect();
         let states = spec
@@ -617,17 +633,19 @@ struct SenseCtx<'a> {
 impl SenseCtx<'_> {
     fn sense_and_decide(&self, i: usize, agent: &mut Agent, state: &mut RobotState) {
         let pose = &self.poses[i];
-        let ir_raw =
-            self.ir.sense(pose, i, self.walls, self.bodies, &mut agent.ir_rng, &mut agent.ir_scratch);
-        self.rab.receive_with(
-            i,
-            self.poses,
-            self.walls,
-            self.bodies,
-            &mut agent.rab_rng,
-            &mut agent.detections,
-            &mut agent.rab_scratch,
-        );
+        let ir_raw = SCRATCH.with_borrow_mut(|(ir, rab)| {
+            let raw = self.ir.sense(pose, i, self.walls, self.bodies, &mut agent.ir_rng, ir);
+            self.rab.receive_with(
+                i,
+                self.poses,
+                self.walls,
+                self.bodies,
+                &mut agent.rab_rng,
+                &mut agent.detections,
+                rab,
+            );
+            raw
+        });
         agent.readings.clear();
         agent.readings.extend(agent.detections.iter().map(|d| d.reading));
         let readings = Readings { dt_s: self.dt, ir_raw, rab: &agent.readings, self_id: i as RobotId };

@@ -202,9 +202,9 @@ pub(crate) fn build(ctx: &Context<'_>, raw: RawScenario, seed: Option<u64>) -> R
     if raw_robots.is_empty() {
         return Err(ctx.error(&rp, "the scenario has no robots: add at least one [[robots]]"));
     }
-    if raw_robots.len() > usize::from(RobotId::MAX) {
+    if raw_robots.len() > RobotId::MAX as usize {
         return Err(
-            ctx.error(&rp, format!("at most {} robots, got {}", usize::from(RobotId::MAX), raw_robots.len()))
+            ctx.error(&rp, format!("at most {} robots, got {}", RobotId::MAX as usize, raw_robots.len()))
         );
     }
     let names: Vec<&str> = raw_robots.iter().map(|r| r.name.as_str()).collect();
