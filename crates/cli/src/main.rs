@@ -6,6 +6,7 @@ use anyhow::Context;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use wallfollow_experiment::perf;
 use wallfollow_experiment::report::{ReportError, run_paper_study, write_paper_report};
 use wallfollow_experiment::run::{RunOptions, run_to_dir};
 use wallfollow_experiment::scenario::{self, ScenarioError};
@@ -130,6 +131,48 @@ enum Report {
         #[arg(long, default_value = "docs", value_name = "DIR")]
         docs: PathBuf,
     },
+    /// Performance (issue #4): the swarm benchmark from 1 to 100,000 robots, threads,
+    /// range & bearing at scale and the paper scenario; writes DOCS/performance.md.
+    /// Each figure is the median of whole-process runs of `wallfollow bench swarm`.
+    /// Use a release build on a quiet machine.
+    Performance {
+        /// Whole-process runs per figure.
+        #[arg(long, default_value_t = 5)]
+        runs: usize,
+        /// Directory holding paper-fig5.toml.
+        #[arg(long, default_value = "scenarios", value_name = "DIR")]
+        scenarios: PathBuf,
+        /// Docs directory to write into.
+        #[arg(long, default_value = "docs", value_name = "DIR")]
+        docs: PathBuf,
+    },
+}
+
+/// Runs this executable's `bench swarm` for one case and times the whole process.
+fn measure_swarm(case: &perf::SwarmCase) -> Result<perf::SwarmSample, String> {
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let mut cmd = std::process::Command::new(exe);
+    cmd.args(["bench", "swarm", "--robots", &case.robots.to_string()]).args([
+        "--sim-seconds",
+        &case.sim_seconds.to_string(),
+        "--threads",
+        &case.threads.to_string(),
+    ]);
+    if case.rab {
+        cmd.arg("--rab");
+    }
+    let start = std::time::Instant::now();
+    let out = cmd.output().map_err(|e| e.to_string())?;
+    let wall_s = start.elapsed().as_secs_f64();
+    if !out.status.success() {
+        return Err(String::from_utf8_lossy(&out.stderr).into_owned());
+    }
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).map_err(|e| e.to_string())?;
+    Ok(perf::SwarmSample {
+        wall_s,
+        steps: v["steps"].as_u64().unwrap_or(0),
+        peak_rss_bytes: v["peak_rss_bytes"].as_u64().unwrap_or(0),
+    })
 }
 
 /// Input errors exit with 2, everything else with 1.
@@ -178,6 +221,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             let v = wallfollow_experiment::bench::swarm(robots, sim_seconds, threads, rab)?;
             println!("{v}");
+            Ok(())
+        }
+        Command::Report { which: Report::Performance { runs, scenarios, docs } } => {
+            let command = format!("wallfollow report performance --runs {runs}");
+            perf::write_performance_report(&docs, &scenarios, &measure_swarm, runs.max(1), &command)
+                .map_err(|e| anyhow::anyhow!(e))?;
+            println!("wrote {}", docs.join("performance.md").display());
             Ok(())
         }
         Command::Report { which: Report::Paper { scenarios, seeds, docs } } => {

@@ -5,6 +5,7 @@
 
 pub mod bench;
 pub mod metrics;
+pub mod perf;
 pub mod plot;
 pub mod report;
 pub mod run;
