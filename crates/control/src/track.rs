@@ -95,6 +95,8 @@ pub struct TrackParams {
     pub axle_m: f64,
     /// The gated tracker's parameters.
     pub tracker: TrackerParams,
+    /// Path mode: fraction of the target's estimated speed fed forward (default 0.5).
+    pub feed_forward: f64,
 }
 
 impl Default for TrackParams {
@@ -119,6 +121,7 @@ impl Default for TrackParams {
             wheel_radius_m: 0.0205,
             axle_m: 0.053,
             tracker: TrackerParams::default(),
+            feed_forward: 0.5,
         }
     }
 }
@@ -278,11 +281,17 @@ impl Track {
         // a path is never shorter than the straight line (a noisy start of the trail
         // could make it look so, and the follower would back away)
         let along = along.max(self.odom.polar_of(target).1);
-        // speed: feed-forward of the target's estimated speed plus the spacing error
+        // speed: feed-forward of part of the target's estimated speed (the estimate lags
+        // when the target stops to turn) plus the spacing error
         let (vx, vy) = self.tracker.velocity();
-        let ff = libm::hypot(vx, vy);
+        let ff = p.feed_forward * libm::hypot(vx, vy);
         let v_max = p.max_wheel_rad_s * p.wheel_radius_m;
-        let v = (ff + p.wheel_radius_m * p.kp_d * (along - p.distance_m)).clamp(-v_max, v_max);
+        // never closer than D in a straight line either (round a corner the path is
+        // longer than the line; closer, the follower's IR would see its target)
+        let straight = self.odom.polar_of(target).1;
+        let v_along = ff + p.wheel_radius_m * p.kp_d * (along - p.distance_m);
+        let v_line = ff + p.wheel_radius_m * p.kp_d * (straight - p.distance_m);
+        let v = v_along.min(v_line).clamp(-v_max, v_max);
         let (v, w) = if v <= 0.0 { (v, 0.0) } else { pursue(&self.odom, goal, v, p.turn_gain) };
         let half = 0.5 * w * p.axle_m;
         ((v - half) / p.wheel_radius_m, (v + half) / p.wheel_radius_m)

@@ -271,26 +271,29 @@ impl Tracker {
         let mut best: Option<(usize, f64)> = None;
         let t = self.position();
         for (i, d) in rab.iter().enumerate().filter(|(_, d)| d.sender == self.target) {
+            let d2 = if self.initialised { self.polar_d2(pose, d, t) } else { 0.0 };
+            // is it where a mirror of the (last) target estimate across a sensed wall
+            // would be?
+            let mirror = self.initialised
+                && walls[..nw].iter().any(|&(w, n)| {
+                    let side_t = (t.0 - w.0) * n.0 + (t.1 - w.1) * n.1;
+                    if side_t >= 0.0 {
+                        return false; // the target is not on the follower's side of it
+                    }
+                    let m = (t.0 - 2.0 * side_t * n.0, t.1 - 2.0 * side_t * n.1);
+                    let dm = self.polar_d2(pose, d, m);
+                    dm < self.params.gate && dm < d2
+                });
+            if mirror {
+                rejected = rejected.saturating_add(1);
+                continue;
+            }
             if restart {
-                // no track: the nearest copy (the farther-target rule) seeds it
+                // no track, or lost for too long: the nearest copy not explained as a
+                // mirror (the farther-target rule) seeds it
                 if best.is_none_or(|(_, r)| d.range_m < r) {
                     best = Some((i, d.range_m));
                 }
-                continue;
-            }
-            let d2 = self.polar_d2(pose, d, t);
-            // is it where a mirror of the target across a sensed wall would be?
-            let mirror = walls[..nw].iter().any(|&(w, n)| {
-                let side_t = (t.0 - w.0) * n.0 + (t.1 - w.1) * n.1;
-                if side_t >= 0.0 {
-                    return false; // the target is not on the follower's side of it
-                }
-                let m = (t.0 - 2.0 * side_t * n.0, t.1 - 2.0 * side_t * n.1);
-                let dm = self.polar_d2(pose, d, m);
-                dm < self.params.gate && dm < d2
-            });
-            if mirror {
-                rejected = rejected.saturating_add(1);
                 continue;
             }
             if d2 < self.params.gate && best.is_none_or(|(_, b)| d2 < b) {
