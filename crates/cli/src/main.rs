@@ -131,6 +131,20 @@ enum Report {
         #[arg(long, default_value = "docs", value_name = "DIR")]
         docs: PathBuf,
     },
+    /// Beyond the paper (issue #5): the paper's follower against pursuit + gated,
+    /// path + farther and path + gated on paper-fig5, and convoys of growing length;
+    /// writes DOCS/compare.md and DOCS/figures/compare-*.svg. Exits 1 if a target is missed.
+    Compare {
+        /// Directory holding paper-fig5.toml and convoy-10.toml.
+        #[arg(long, default_value = "scenarios", value_name = "DIR")]
+        scenarios: PathBuf,
+        /// Seeds to run, comma separated.
+        #[arg(long, value_delimiter = ',', default_values_t = [1u64, 2, 3, 4, 5, 6, 7, 8, 9, 10], value_name = "N,N,...")]
+        seeds: Vec<u64>,
+        /// Docs directory to write into.
+        #[arg(long, default_value = "docs", value_name = "DIR")]
+        docs: PathBuf,
+    },
     /// Performance (issue #4): the swarm benchmark from 1 to 100,000 robots, threads,
     /// range & bearing at scale and the paper scenario; writes DOCS/performance.md.
     /// Each figure is the median of whole-process runs of `wallfollow bench swarm`.
@@ -221,6 +235,25 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             let v = wallfollow_experiment::bench::swarm(robots, sim_seconds, threads, rab)?;
             println!("{v}");
+            Ok(())
+        }
+        Command::Report { which: Report::Compare { scenarios, seeds, docs } } => {
+            if seeds.is_empty() {
+                anyhow::bail!("--seeds: give at least one seed");
+            }
+            let c = wallfollow_experiment::compare::run_comparison(&scenarios, &seeds, &[2, 3, 5, 10])?;
+            let seed_list: Vec<String> = seeds.iter().map(u64::to_string).collect();
+            let command = format!("wallfollow report compare --seeds {}", seed_list.join(","));
+            let checks = wallfollow_experiment::compare::write_comparison(&c, &docs, &command)?;
+            let mut missed = 0;
+            for (t, ok) in &checks {
+                println!("[{}] {t}", if *ok { "met" } else { "MISSED" });
+                missed += usize::from(!ok);
+            }
+            println!("wrote {}", docs.join("compare.md").display());
+            if missed > 0 {
+                anyhow::bail!("{missed} target(s) missed");
+            }
             Ok(())
         }
         Command::Report { which: Report::Performance { runs, scenarios, docs } } => {

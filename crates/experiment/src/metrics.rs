@@ -211,6 +211,9 @@ struct FollowAcc {
     /// corner zone radius for this follower, m
     zone_m: f64,
     travelled: f64,
+    /// integrals over arc length of the squared path deviation and spacing error, m^3
+    dev_l2: f64,
+    spacing_l2: f64,
     last_pos: Option<Vec2>,
 }
 
@@ -437,13 +440,47 @@ impl Metrics {
                         }
                     }
                     if let Some(q) = f.last_pos {
-                        f.travelled += (p - q).norm();
+                        let ds = (p - q).norm();
+                        f.travelled += ds;
+                        let e_s = (tp - p).norm() - distance_m;
+                        f.dev_l2 += dev * dev * ds;
+                        f.spacing_l2 += e_s * e_s * ds;
                     }
                     f.last_pos = Some(p);
                 }
                 Role::Other => {}
             }
         }
+    }
+
+    /// String stability of a convoy (modeling.md): for each follower whose target is
+    /// itself a follower, `gamma_i = ||e_i||_2 / ||e_{i-1}||_2` over arc length, for
+    /// path deviation and for spacing; the object holds the largest of each and the
+    /// per-follower gains. `None` when no follower follows a follower.
+    pub fn convoy(&self, sim: &Simulation) -> Option<Value> {
+        let mut g_dev: Vec<(String, f64)> = Vec::new();
+        let mut g_spc: Vec<(String, f64)> = Vec::new();
+        for (i, acc) in self.robots.iter().enumerate() {
+            let (Role::Follower { target, .. }, Some(f)) = (acc.role, &acc.follow) else { continue };
+            let Some(prev) = self.robots.get(target).and_then(|r| r.follow.as_ref()) else { continue };
+            let ratio = |a: f64, b: f64| if b > 0.0 { (a / b).sqrt() } else { f64::INFINITY };
+            let name = sim.robots()[i].name.clone();
+            g_dev.push((name.clone(), ratio(f.dev_l2, prev.dev_l2)));
+            g_spc.push((name, ratio(f.spacing_l2, prev.spacing_l2)));
+        }
+        if g_dev.is_empty() {
+            return None;
+        }
+        let max = |v: &[(String, f64)]| v.iter().map(|x| x.1).fold(f64::NEG_INFINITY, f64::max);
+        let per = |v: &[(String, f64)]| Value::Object(v.iter().map(|(n, g)| (n.clone(), json!(g))).collect());
+        let followers = self.robots.iter().filter(|r| r.follow.is_some()).count();
+        Some(json!({
+            "followers": followers,
+            "string_gain_path_deviation": max(&g_dev),
+            "string_gain_spacing": max(&g_spc),
+            "path_deviation_gains": per(&g_dev),
+            "spacing_gains": per(&g_spc),
+        }))
     }
 
     /// The per-robot metrics, by robot name, as JSON objects.

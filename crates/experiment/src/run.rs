@@ -234,6 +234,9 @@ fn run_inner(s: &Scenario, threads: usize, mut logs: Option<&mut Logs>) -> Resul
     summary.insert("dt_s".into(), json!(s.world.dt_s));
     summary.insert("steps".into(), json!(steps));
     summary.insert("robots".into(), Value::Object(robots));
+    if let Some(c) = metrics.convoy(&sim) {
+        summary.insert("convoy".into(), c);
+    }
     let final_poses = sim.states().iter().map(|st| [st.pose.x, st.pose.y, st.pose.theta]).collect();
     Ok(RunResult { summary: Value::Object(summary), paths, final_poses, steps })
 }
