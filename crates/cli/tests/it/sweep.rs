@@ -195,3 +195,60 @@ fn slurm_scripts_are_written() {
     let o = sweep(&spec, &out, &["--array-size", "3"]);
     assert_eq!(o.status.code(), Some(2), "--array-size needs --slurm");
 }
+
+#[test]
+fn killed_sweep_resumes_to_the_same_results() {
+    let tmp = TempDir::new("sweep-kill");
+    let text = spec_text(GRID).replace("seeds = [1, 2]", "replicates = 12").replace("= 1.0", "= 20.0");
+    let spec = tmp.write("spec.toml", &text);
+    let reference = tmp.join("reference");
+    assert_success(&sweep(&spec, &reference, &["--jobs", "2"]), "uninterrupted sweep");
+    let expected = read_string(&reference.join("results.csv"));
+    assert_eq!(expected.lines().count(), 25);
+
+    let out = tmp.join("out");
+    let journal = out.join("journal.jsonl");
+    for round in 0..3 {
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_wallfollow"))
+            .args(["sweep", &spec.display().to_string(), "--out", &out.display().to_string(), "--jobs", "2"])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        // kill -9 once a few more runs are in the journal (or when it is done)
+        let before = std::fs::read_to_string(&journal).map_or(0, |j| j.lines().count());
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+        loop {
+            let now = std::fs::read_to_string(&journal).map_or(0, |j| j.lines().count());
+            if now >= before + 3
+                || child.try_wait().unwrap().is_some()
+                || std::time::Instant::now() > deadline
+            {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+        let _ = child.kill(); // SIGKILL
+        let _ = child.wait();
+        eprintln!(
+            "round {round}: {} runs in the journal",
+            std::fs::read_to_string(&journal).map_or(0, |j| j.lines().count())
+        );
+        if let Ok(csv) = std::fs::read_to_string(out.join("results.csv")) {
+            let header_fields = csv.lines().next().unwrap().split(',').count();
+            for line in csv.lines() {
+                assert_eq!(line.split(',').count(), header_fields, "round {round}: torn row {line:?}");
+            }
+        }
+    }
+    let o = sweep(&spec, &out, &[]);
+    assert_success(&o, "resumed sweep");
+    assert_eq!(expected, read_string(&out.join("results.csv")), "killed and resumed = uninterrupted");
+    let j = read_string(&journal);
+    let mut ids: Vec<&str> = j.lines().map(|l| &l[..l.find(",\"index\"").unwrap()]).collect();
+    let n = ids.len();
+    ids.sort_unstable();
+    ids.dedup();
+    assert_eq!(ids.len(), n, "no run recorded twice");
+    assert_eq!(n, 24);
+}

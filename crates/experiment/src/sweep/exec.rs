@@ -3,8 +3,8 @@
 use std::collections::BTreeMap;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
@@ -169,12 +169,34 @@ pub fn run_sweep(
     run_with(spec, out, opts, progress, &real_runner)
 }
 
-/// The state shared by the workers.
-struct Shared {
+/// What the journal writer keeps.
+struct Writer<'a> {
     journal: Journal,
     records: BTreeMap<usize, Record>,
+    out: &'a Path,
+    manifest: &'a Manifest,
     last_tables: Instant,
     tables_cost: Duration,
+}
+
+impl Writer<'_> {
+    /// Makes a batch of records durable (one write, one `fsync`), then counts them
+    /// as done, and rewrites results.csv now and then: at most once a second, and
+    /// never spending more than a tenth of the time on it.
+    fn commit(&mut self, batch: Vec<Record>, progress: &dyn Progress) -> Result<(), SweepError> {
+        self.journal.append_all(&batch)?;
+        for r in batch {
+            progress.finished(&r);
+            self.records.insert(r.index, r);
+        }
+        if self.last_tables.elapsed() > Duration::from_secs(1).max(self.tables_cost * 10) {
+            let t = Instant::now();
+            write_tables(self.out, self.manifest, &self.records)?;
+            self.tables_cost = t.elapsed();
+            self.last_tables = Instant::now();
+        }
+        Ok(())
+    }
 }
 
 pub(crate) fn run_with(
@@ -231,41 +253,63 @@ pub(crate) fn run_with(
     let skipped = mine.len() - pending.len();
     write_tables(out, &manifest, &records)?;
 
-    let shared =
-        Mutex::new(Shared { journal, records, last_tables: Instant::now(), tables_cost: Duration::ZERO });
     let host = journal::host_name();
     let runs_dir = opts.keep_runs.then(|| out.join("runs"));
     progress.start(mine.len(), skipped);
-    let outcome = pool.install(|| {
-        pending.par_iter().try_for_each(|&index| {
-            let record = execute(spec, index, runs_dir.as_deref(), &host, runner);
-            let mut st = shared.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-            st.journal.append(&record)?;
-            st.records.insert(index, record.clone());
-            // rewrite results.csv now and then: at most once a second, and never
-            // spending more than a tenth of the time on it
-            if st.last_tables.elapsed() > Duration::from_secs(1).max(st.tables_cost * 10) {
-                let t = Instant::now();
-                write_tables(out, &manifest, &st.records)?;
-                st.tables_cost = t.elapsed();
-                st.last_tables = Instant::now();
+    // Workers hand finished runs to one writer thread, which appends whatever has
+    // arrived in one write and one fsync (group commit): a worker never waits for
+    // the disk, and a crash loses at most the runs not yet written, which run again.
+    let (tx, rx) = mpsc::channel::<Record>();
+    let stop = AtomicBool::new(false);
+    let mut writer = Writer {
+        journal,
+        records,
+        out,
+        manifest: &manifest,
+        last_tables: Instant::now(),
+        tables_cost: Duration::ZERO,
+    };
+    let (written, ran) = std::thread::scope(|scope| {
+        let stop = &stop;
+        let handle = scope.spawn(move || {
+            let mut result = Ok(());
+            while let Ok(first) = rx.recv() {
+                let mut batch = vec![first];
+                batch.extend(rx.try_iter());
+                if let Err(e) = writer.commit(batch, progress) {
+                    stop.store(true, Ordering::Relaxed);
+                    result = Err(e);
+                    break;
+                }
             }
-            drop(st);
-            progress.finished(&record);
-            Ok::<(), SweepError>(())
-        })
+            (writer, result)
+        });
+        let ran = pool.install(|| {
+            pending.par_iter().try_for_each_init(PointCache::default, |cache, &index| {
+                if stop.load(Ordering::Relaxed) {
+                    return Err(());
+                }
+                let record = execute(spec, index, cache, runs_dir.as_deref(), &host, runner);
+                tx.send(record).map_err(|_| ())
+            })
+        });
+        drop(tx);
+        let written = handle.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        (written, ran)
     });
     progress.end();
-    let st = shared.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner);
-    write_tables(out, &manifest, &st.records)?;
-    outcome?;
+    let (writer, result) = written;
+    write_tables(out, &manifest, &writer.records)?;
+    result?;
+    ran.map_err(|()| SweepError::Other("the journal writer stopped".to_owned()))?;
 
-    let fresh: Vec<&Record> = pending.iter().filter_map(|i| st.records.get(i)).collect();
+    let records = writer.records;
+    let fresh: Vec<&Record> = pending.iter().filter_map(|i| records.get(i)).collect();
     Ok(SweepReport {
         runs: mine.len(),
         skipped,
         ran: pending.len(),
-        failed: st.records.values().filter(|r| r.status == Status::Failed).count(),
+        failed: records.values().filter(|r| r.status == Status::Failed).count(),
         invalid_points,
         results: out.join(journal::RESULTS),
         wall_s: t0.elapsed().as_secs_f64(),
@@ -314,14 +358,42 @@ fn write_tables(
     journal::write_tables(out, &all, &manifest.params, &manifest.robots)
 }
 
+/// The scenario of the grid point a worker ran last: the runs of a point differ
+/// only in their seed, and consecutive runs mostly share a point, so the base text is
+/// parsed and validated once per point and worker, not once per run.
+#[derive(Default)]
+struct PointCache(Option<(usize, Result<Scenario, String>)>);
+
+impl PointCache {
+    /// The scenario of `point` with `seed`: that of [`Spec::scenario`] (the seed only
+    /// sets `world.seed`; a unit test checks that the two agree).
+    fn get(&mut self, spec: &Spec, point: usize, seed: u64) -> Result<Scenario, String> {
+        if !matches!(&self.0, Some((p, _)) if *p == point) {
+            self.0 = Some((point, spec.scenario(point, seed).map_err(|e| e.to_string())));
+        }
+        let (_, cached) = self.0.as_ref().expect("just filled");
+        cached.clone().map(|mut s| {
+            s.world.seed = seed;
+            s
+        })
+    }
+}
+
 /// Runs one run and describes how it went (never panics: a panic is a failure).
-fn execute(spec: &Spec, index: usize, runs_dir: Option<&Path>, host: &str, runner: &Runner) -> Record {
+fn execute(
+    spec: &Spec,
+    index: usize,
+    cache: &mut PointCache,
+    runs_dir: Option<&Path>,
+    host: &str,
+    runner: &Runner,
+) -> Record {
     let plan = spec.plan(index);
     let mut setup_s = 0.0;
     let mut sim_s = 0.0;
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         let t = Instant::now();
-        let s = spec.scenario(plan.point, plan.seed).map_err(|e| e.to_string())?;
+        let s = cache.get(spec, plan.point, plan.seed)?;
         setup_s = t.elapsed().as_secs_f64();
         let t = Instant::now();
         let dir = runs_dir.map(|d| d.join(&plan.id));
@@ -417,6 +489,21 @@ mod tests {
         assert_eq!((rep.ran, rep.skipped, rep.failed), (4, 2, 2));
         let csv2 = fs::read_to_string(out.join("results.csv")).unwrap();
         assert_eq!(csv2.lines().count(), 7, "no duplicates after a retry");
+        let _ = fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn cached_scenarios_equal_fresh_ones() {
+        let d = tmp("cache");
+        let s = spec(&d, "\"robots.leader.wall_follow.distance_m\" = [0.05, 0.06]");
+        let mut cache = PointCache::default();
+        for (point, seed) in [(0, 1), (0, 2), (1, 2), (1, 1), (0, 7)] {
+            assert_eq!(
+                cache.get(&s, point, seed).unwrap(),
+                s.scenario(point, seed).unwrap(),
+                "{point} {seed}"
+            );
+        }
         let _ = fs::remove_dir_all(&d);
     }
 

@@ -197,9 +197,21 @@ impl Journal {
     /// # Errors
     /// [`SweepError::Io`].
     pub fn append(&mut self, record: &Record) -> Result<(), SweepError> {
-        let mut line = serde_json::to_vec(record).map_err(|e| SweepError::Other(e.to_string()))?;
-        line.push(b'\n');
-        self.file.write_all(&line).map_err(io_err(&self.path))?;
+        self.append_all(std::slice::from_ref(record))
+    }
+
+    /// Appends records, one line each, with a single write, then `fsync`s them: a
+    /// crash in between leaves whole lines and at most one torn last line.
+    ///
+    /// # Errors
+    /// [`SweepError::Io`].
+    pub fn append_all(&mut self, records: &[Record]) -> Result<(), SweepError> {
+        let mut lines = Vec::with_capacity(records.len() * 1024);
+        for r in records {
+            serde_json::to_writer(&mut lines, r).map_err(|e| SweepError::Other(e.to_string()))?;
+            lines.push(b'\n');
+        }
+        self.file.write_all(&lines).map_err(io_err(&self.path))?;
         self.file.sync_data().map_err(io_err(&self.path))
     }
 }
