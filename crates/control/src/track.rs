@@ -85,7 +85,7 @@ pub struct TrackParams {
     pub lost_hold_s: f64,
     /// Pursuit (the paper) or path following.
     pub mode: TrackMode,
-    /// Path mode: pure-pursuit look-ahead along the remembered path, m (default 0.04).
+    /// Path mode: pure-pursuit look-ahead along the remembered path, m (default 0.05).
     pub lookahead_m: f64,
     /// Path mode: turn rate toward a goal behind the robot, rad/s per rad (default 4).
     pub turn_gain: f64,
@@ -116,7 +116,7 @@ impl Default for TrackParams {
             search_turn_rad_s: 1.5,
             lost_hold_s: 0.5,
             mode: TrackMode::Pursuit,
-            lookahead_m: 0.04,
+            lookahead_m: 0.05,
             turn_gain: 4.0,
             wheel_radius_m: 0.0205,
             axle_m: 0.053,

@@ -111,6 +111,10 @@ pub struct Tracker {
 /// Most wall returns considered for mirror prediction.
 const MAX_WALLS: usize = 8;
 
+/// How far behind a sensed wall's line a copy must appear to count as a mirror, m
+/// (the range estimate is noisy).
+const BEHIND_WALL_MARGIN_M: f64 = 0.03;
+
 impl Tracker {
     /// A tracker of robot `target`.
     pub fn new(target: RobotId, params: TrackerParams) -> Self {
@@ -214,6 +218,14 @@ impl Tracker {
         self.since_update_s = 0.0;
     }
 
+    /// A wall return tells the wall's line only near the return's bearing: a copy
+    /// seen within 60 degrees of it is tested against that line (a finite wall seen
+    /// at a shallow angle may end before the copy).
+    fn behind_is_reliable(&self, pose: &OdomPose, w: (f64, f64), bearing: f64) -> bool {
+        let (bw, _) = pose.polar_of(w);
+        wrap_angle(bearing - bw).abs() < 1.05
+    }
+
     /// Squared normalised distance, in bearing and log-range, between a detection and
     /// an odometry-frame point seen from `pose`.
     fn polar_d2(&self, pose: &OdomPose, d: &RabReading, p: (f64, f64)) -> f64 {
@@ -274,16 +286,37 @@ impl Tracker {
             let d2 = if self.initialised { self.polar_d2(pose, d, t) } else { 0.0 };
             // is it where a mirror of the (last) target estimate across a sensed wall
             // would be?
-            let mirror = self.initialised
-                && walls[..nw].iter().any(|&(w, n)| {
-                    let side_t = (t.0 - w.0) * n.0 + (t.1 - w.1) * n.1;
-                    if side_t >= 0.0 {
-                        return false; // the target is not on the follower's side of it
+            let mirror_of = |src: (f64, f64), d2_src: f64| {
+                walls[..nw].iter().any(|&(w, n)| {
+                    let side = (src.0 - w.0) * n.0 + (src.1 - w.1) * n.1;
+                    if side >= 0.0 {
+                        return false; // the source is not on the follower's side of it
                     }
-                    let m = (t.0 - 2.0 * side_t * n.0, t.1 - 2.0 * side_t * n.1);
+                    let m = (src.0 - 2.0 * side * n.0, src.1 - 2.0 * side * n.1);
                     let dm = self.polar_d2(pose, d, m);
-                    dm < self.params.gate && dm < d2
-                });
+                    dm < self.params.gate && dm < d2_src
+                })
+            };
+            // a copy that appears behind a wall the follower senses cannot have come
+            // straight: it is a mirror image
+            let here = pose.point_at(d.bearing_rad, d.range_m);
+            let behind = walls[..nw].iter().any(|&(w, n)| {
+                (here.0 - w.0) * n.0 + (here.1 - w.1) * n.1 > BEHIND_WALL_MARGIN_M
+                    && self.behind_is_reliable(pose, w, d.bearing_rad)
+            });
+            let mirror = if behind {
+                true
+            } else if self.initialised && !restart {
+                mirror_of(t, d2)
+            } else {
+                // no usable track: is this copy the mirror of another copy received now?
+                rab.iter().enumerate().any(|(j, o)| {
+                    j != i && o.sender == self.target && o.range_m < d.range_m && {
+                        let src = pose.point_at(o.bearing_rad, o.range_m);
+                        mirror_of(src, self.polar_d2(pose, d, src))
+                    }
+                })
+            };
             if mirror {
                 rejected = rejected.saturating_add(1);
                 continue;
