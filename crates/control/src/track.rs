@@ -291,7 +291,9 @@ impl Track {
         let straight = self.odom.polar_of(target).1;
         let v_along = ff + p.wheel_radius_m * p.kp_d * (along - p.distance_m);
         let v_line = ff + p.wheel_radius_m * p.kp_d * (straight - p.distance_m);
-        let v = v_along.min(v_line).clamp(-v_max, v_max);
+        // a path follower stops rather than backs up: its rear is not watched (Fig. 3
+        // avoids obstacles ahead) and a convoy behind it would be hit
+        let v = v_along.min(v_line).clamp(0.0, v_max);
         let (v, w) = if v <= 0.0 { (v, 0.0) } else { pursue(&self.odom, goal, v, p.turn_gain) };
         let half = 0.5 * w * p.axle_m;
         ((v - half) / p.wheel_radius_m, (v + half) / p.wheel_radius_m)

@@ -270,8 +270,14 @@ impl Tracker {
         // the walls the follower senses: a point and the outward normal (robot -> wall)
         let mut walls = [((0.0, 0.0), (0.0, 0.0)); MAX_WALLS];
         let mut nw = 0;
+        // the follower's own signal also returns from the target's body, along the
+        // target's bearing: such a return is not a wall
+        let target_bearing = self.initialised.then(|| pose.polar_of(self.position()).0);
+        let near_target = |b: f64| {
+            target_bearing.is_some_and(|tb| wrap_angle(b - tb).abs() < 3.0 * self.params.bearing_sigma_rad)
+        };
         for d in rab.iter().filter(|d| d.sender == self_id) {
-            if nw < MAX_WALLS && d.range_m > 1e-6 {
+            if nw < MAX_WALLS && d.range_m > 1e-6 && !near_target(d.bearing_rad) {
                 let w = pose.point_at(d.bearing_rad, d.range_m);
                 let a = pose.theta + d.bearing_rad;
                 walls[nw] = (w, (cos(a), sin(a)));
