@@ -252,3 +252,22 @@ fn killed_sweep_resumes_to_the_same_results() {
     assert_eq!(ids.len(), n, "no run recorded twice");
     assert_eq!(n, 24);
 }
+
+#[test]
+fn keep_runs_writes_each_runs_outputs() {
+    let tmp = TempDir::new("sweep-keep");
+    let spec = tmp.write("spec.toml", &spec_text(GRID));
+    let out = tmp.join("out");
+    assert_success(&sweep(&spec, &out, &["--keep-runs", "--jobs", "2"]), "sweep --keep-runs");
+    for id in ["0000", "0001", "0002", "0003"] {
+        for f in crate::common::OUTPUTS {
+            assert!(out.join("runs").join(id).join(f).is_file(), "runs/{id}/{f} missing");
+        }
+    }
+    let summary = read_string(&out.join("runs/0003/summary.json"));
+    assert!(summary.contains("\"seed\": 2"), "{summary}");
+    // the same results as without --keep-runs
+    let plain = tmp.join("plain");
+    assert_success(&sweep(&spec, &plain, &[]), "sweep");
+    assert_eq!(read_string(&out.join("results.csv")), read_string(&plain.join("results.csv")));
+}

@@ -93,9 +93,12 @@ impl Bar {
     pub fn new() -> Bar {
         let bar = indicatif::ProgressBar::with_draw_target(None, indicatif::ProgressDrawTarget::stderr());
         let style = indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{wide_bar}] {pos}/{len} runs  {per_sec}  ETA {eta}",
+            "{elapsed_precise} [{wide_bar}] {pos}/{len} runs  {rate}  ETA {eta}",
         )
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .with_key("rate", |state: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+            let _ = write!(w, "{:.1} runs/s", state.per_sec());
+        })
         .progress_chars("=> ");
         bar.set_style(style);
         Bar { bar, failures: AtomicUsize::new(0) }
