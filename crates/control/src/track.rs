@@ -286,14 +286,15 @@ impl Track {
         let (vx, vy) = self.tracker.velocity();
         let ff = p.feed_forward * libm::hypot(vx, vy);
         let v_max = p.max_wheel_rad_s * p.wheel_radius_m;
-        // never closer than D in a straight line either (round a corner the path is
-        // longer than the line; closer, the follower's IR would see its target)
+        // D along the path, and never closer than D in a straight line either (round a
+        // corner the path is longer than the line; closer, the follower's IR would see
+        // its target)
         let straight = self.odom.polar_of(target).1;
         let v_along = ff + p.wheel_radius_m * p.kp_d * (along - p.distance_m);
         let v_line = ff + p.wheel_radius_m * p.kp_d * (straight - p.distance_m);
         // a path follower stops rather than backs up: its rear is not watched (Fig. 3
         // avoids obstacles ahead) and a convoy behind it would be hit
-        let v = v_along.min(v_line).clamp(0.0, v_max);
+        let v = if straight < p.distance_m { v_along.min(v_line) } else { v_along }.clamp(0.0, v_max);
         let (v, w) = if v <= 0.0 { (v, 0.0) } else { pursue(&self.odom, goal, v, p.turn_gain) };
         let half = 0.5 * w * p.axle_m;
         ((v - half) / p.wheel_radius_m, (v + half) / p.wheel_radius_m)
@@ -356,10 +357,15 @@ impl Controller for Track {
         );
         let seen = self.observe(readings);
         let elapsed = readings.dt_s + self.missing_s;
-        if let Some((b, _, pos, _)) = seen {
+        if self.tracker.take_restarted() {
+            // a new track: the old remembered path may belong to something else
+            self.trail.clear();
+        }
+        if let Some((b, _, pos, used)) = seen {
             self.last_bearing = b;
             self.missing_s = 0.0;
-            if p.mode == TrackMode::Path {
+            // remember where the target was seen, not where it was predicted
+            if p.mode == TrackMode::Path && used.is_some() {
                 self.trail.push(pos);
             }
         } else {

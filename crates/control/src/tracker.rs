@@ -68,7 +68,7 @@ pub struct TrackerParams {
     pub log_range_sigma: f64,
     /// Gate on the squared normalised innovation (default 9.2: 99% for 2 degrees of freedom).
     pub gate: f64,
-    /// White-acceleration noise of the constant-velocity model, m/s^2 (default 0.5).
+    /// White-acceleration noise of the constant-velocity model, m/s^2 (default 0.15).
     pub accel_sigma: f64,
     /// After this long without an accepted detection, the track restarts from the
     /// nearest detection of the target, s (default 1.5).
@@ -106,6 +106,7 @@ pub struct Tracker {
     p: [[f64; 4]; 4],
     initialised: bool,
     since_update_s: f64,
+    restarted: bool,
 }
 
 /// Most wall returns considered for mirror prediction.
@@ -118,7 +119,15 @@ const BEHIND_WALL_MARGIN_M: f64 = 0.03;
 impl Tracker {
     /// A tracker of robot `target`.
     pub fn new(target: RobotId, params: TrackerParams) -> Self {
-        Tracker { params, target, x: [0.0; 4], p: [[0.0; 4]; 4], initialised: false, since_update_s: 0.0 }
+        Tracker {
+            params,
+            target,
+            x: [0.0; 4],
+            p: [[0.0; 4]; 4],
+            initialised: false,
+            since_update_s: 0.0,
+            restarted: false,
+        }
     }
 
     /// Whether the track holds an estimate.
@@ -216,6 +225,12 @@ impl Tracker {
         ];
         self.initialised = true;
         self.since_update_s = 0.0;
+        self.restarted = true;
+    }
+
+    /// Whether the track was (re)started since the last call.
+    pub fn take_restarted(&mut self) -> bool {
+        core::mem::take(&mut self.restarted)
     }
 
     /// A wall return tells the wall's line only near the return's bearing: a copy

@@ -193,7 +193,9 @@ pub fn write_comparison(
             .filter_map(|v| v.get("contacts").and_then(|x| x.as_f64()))
             .fold(0.0, f64::max);
         let laps = runs.iter().filter_map(|r| r.metric("r0", "laps")).fold(f64::INFINITY, f64::min);
-        let _ = writeln!(md, "| {n} | {:.2} | {:.2} | {contacts} | {laps:.2} |", mean(&d), mean(&s));
+        let g =
+            |v: f64| if v.is_finite() { format!("{v:.2}") } else { "- (no follower of a follower)".into() };
+        let _ = writeln!(md, "| {n} | {} | {} | {contacts} | {laps:.2} |", g(mean(&d)), g(mean(&s)));
         let (dl, dh) = quartiles(&d);
         let (sl, sh) = quartiles(&s);
         gd.push((*n as f64, mean(&d), dl, dh));

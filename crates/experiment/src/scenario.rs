@@ -27,12 +27,14 @@
 //! target = "leader"                   # required
 //! distance_m = 0.10                   # D, > 0
 //! ir_threshold = 150                  # integer in 0..=4095
-//! mirror_filter = "farther"           # "none" | "farther"
+//! mirror_filter = "farther"           # "none" | "farther" | "gated"
+//! mode = "pursuit"                    # "pursuit" | "path"; path mode: lookahead_m, turn_gain
 //! # kp_phi, kd_phi, kp_d, kd_d, avoid_forward_rad_s, avoid_turn_rad_s, search_turn_rad_s,
 //! # lost_hold_s
 //! [robots.braitenberg]                # only for controller = "braitenberg": bias, max_speed_m_s
 //! [sensors.ir]
 //! noise_scale = 1.0                   # >= 0
+//! body_reflection = 0.5               # in (0, 1]
 //! [media.rab]
 //! enabled = true
 //! reflections = true                 # reflected copies of other robots' messages

@@ -1,9 +1,12 @@
-//! The simulation loop: sense and decide for every robot (in parallel if asked),
-//! then a deterministic commit of the moves and contacts, in robot order.
+//! The simulation loop: sense and decide for every robot, plan every move against
+//! the start-of-step state and find the robots whose moves meet (all in parallel if
+//! asked), apply the others, re-plan those one by one in robot order, then
+//! clearances and contacts (in parallel).
 //!
-//! Determinism: every robot draws its noise from its own streams, sensing reads only
-//! the state at the start of the step, and moves are committed in index order, so
-//! results are bit-identical for any thread count.
+//! Determinism: every robot draws its noise from its own streams, the parallel
+//! phases read only the state at the start of their phase and write their own
+//! robot's entry, and the serial re-planning goes in index order, so results are
+//! bit-identical for any thread count.
 
 use crate::bodies::Bodies;
 use crate::geometry::{Pose, Vec2, sweep_disc_disc, sweep_disc_segment};
@@ -419,7 +422,11 @@ impl Simulation {
             let this = &this;
             par_each(pool, self.threads, &mut moves, &|i, m| *m = this.plan_move(i, dt));
             let planned = &moves;
-            par_each(pool, self.threads, &mut conflict, &|i, c| *c = this.conflicts(i, planned));
+            // a move stopped by another robot's start-of-step position is re-planned too:
+            // that robot may have moved away
+            par_each(pool, self.threads, &mut conflict, &|i, c| {
+                *c = matches!(planned[i].blocked, Some(Contact::Robot(_))) || this.conflicts(i, planned)
+            });
         }
         for (i, (m, &c)) in moves.iter().zip(&conflict).enumerate() {
             if !c {
