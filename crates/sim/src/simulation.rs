@@ -158,6 +158,11 @@ struct Move {
     blocked: Option<Contact>,
 }
 
+/// Blocks of robots per thread in a parallel phase: more blocks than threads let an
+/// idle thread take over work from a busy one (robots near walls cost more).
+#[cfg(feature = "parallel")]
+const CHUNKS_PER_THREAD: usize = 8;
+
 #[cfg(feature = "parallel")]
 type PoolRef = Option<std::sync::Arc<rayon::ThreadPool>>;
 #[cfg(not(feature = "parallel"))]
@@ -169,7 +174,7 @@ type PoolRef = Option<()>;
 fn par_each<T: Send>(pool: &PoolRef, threads: usize, items: &mut [T], f: &(dyn Fn(usize, &mut T) + Sync)) {
     #[cfg(feature = "parallel")]
     if let Some(pool) = pool {
-        let per = items.len().div_ceil(threads.max(1)).max(1);
+        let per = items.len().div_ceil(CHUNKS_PER_THREAD * threads.max(1)).max(1);
         pool.scope(|scope| {
             for (b, block) in items.chunks_mut(per).enumerate() {
                 scope.spawn(move |_| {
@@ -187,22 +192,25 @@ fn par_each<T: Send>(pool: &PoolRef, threads: usize, items: &mut [T], f: &(dyn F
     }
 }
 
-/// [`par_each`] over two slices of equal length.
-fn par_zip<A: Send, B: Send>(
+/// [`par_each`] over three slices of equal length.
+fn par_zip3<A: Send, B: Send, C: Send>(
     pool: &PoolRef,
     threads: usize,
     a: &mut [A],
     b: &mut [B],
-    f: &(dyn Fn(usize, &mut A, &mut B) + Sync),
+    c: &mut [C],
+    f: &(dyn Fn(usize, &mut A, &mut B, &mut C) + Sync),
 ) {
     #[cfg(feature = "parallel")]
     if let Some(pool) = pool {
-        let per = a.len().div_ceil(threads.max(1)).max(1);
+        let per = a.len().div_ceil(CHUNKS_PER_THREAD * threads.max(1)).max(1);
         pool.scope(|scope| {
-            for (blk, (ba, bb)) in a.chunks_mut(per).zip(b.chunks_mut(per)).enumerate() {
+            for (blk, ((ba, bb), bc)) in
+                a.chunks_mut(per).zip(b.chunks_mut(per)).zip(c.chunks_mut(per)).enumerate()
+            {
                 scope.spawn(move |_| {
-                    for (k, (x, y)) in ba.iter_mut().zip(bb.iter_mut()).enumerate() {
-                        f(blk * per + k, x, y);
+                    for (k, ((x, y), z)) in ba.iter_mut().zip(bb.iter_mut()).zip(bc.iter_mut()).enumerate() {
+                        f(blk * per + k, x, y, z);
                     }
                 });
             }
@@ -210,8 +218,8 @@ fn par_zip<A: Send, B: Send>(
         return;
     }
     let _ = (pool, threads);
-    for (i, (x, y)) in a.iter_mut().zip(b.iter_mut()).enumerate() {
-        f(i, x, y);
+    for (i, ((x, y), z)) in a.iter_mut().zip(b.iter_mut()).zip(c.iter_mut()).enumerate() {
+        f(i, x, y, z);
     }
 }
 
@@ -393,6 +401,17 @@ impl Simulation {
 
     /// Advances the world by one control period.
     pub fn step(&mut self) {
+        // the whole step runs inside the pool, so each parallel phase only hands work
+        // to a worker that is already awake (one wake-up per step, not one per phase)
+        #[cfg(feature = "parallel")]
+        if let Some(pool) = self.pool.clone() {
+            pool.install(|| self.step_inner());
+            return;
+        }
+        self.step_inner();
+    }
+
+    fn step_inner(&mut self) {
         let dt = self.dt_s;
         self.bodies.rebuild(self.poses.iter().map(|p| p.position()), &self.radii);
         // 1. sense and decide, from the state at the start of the step
@@ -406,21 +425,36 @@ impl Simulation {
         };
         let pool = self.pool.clone();
         let pool = &pool;
-        par_zip(pool, self.threads, &mut self.agents, &mut self.states, &|i, agent, state| {
-            ctx.sense_and_decide(i, agent, state)
-        });
-        // 2. plan every move against the start-of-step positions (in parallel), find
-        // the robots whose swept discs meet another's, move the others, then re-plan
-        // the conflicting ones one by one in robot order against the positions so far
+        // 2. plan every move against the start-of-step positions (in the same parallel
+        // pass), find the robots whose swept discs meet another's, move the others,
+        // then re-plan the conflicting ones one by one in robot order against the
+        // positions so far
         let n = self.robots.len();
         let mut moves = std::mem::take(&mut self.moves);
         let mut conflict = std::mem::take(&mut self.conflict);
         moves.resize(n, Move::default());
         conflict.resize(n, false);
         {
-            let this = self.view();
-            let this = &this;
-            par_each(pool, self.threads, &mut moves, &|i, m| *m = this.plan_move(i, dt));
+            let view = WorldView {
+                robots: &self.robots,
+                walls: &self.walls,
+                bodies: &self.bodies,
+                poses: &self.poses,
+                radii: &self.radii,
+                max_step_m: self.max_step_m,
+            };
+            let this = &view;
+            par_zip3(
+                pool,
+                self.threads,
+                &mut self.agents,
+                &mut self.states,
+                &mut moves,
+                &|i, agent, state, m| {
+                    ctx.sense_and_decide(i, agent, state);
+                    *m = this.plan_move(i, state.decision.wheels, dt);
+                },
+            );
             let planned = &moves;
             // a move stopped by another robot's start-of-step position is re-planned too:
             // that robot may have moved away
@@ -435,7 +469,7 @@ impl Simulation {
         }
         for (i, &c) in conflict.iter().enumerate() {
             if c {
-                let m = self.view().plan_move(i, dt);
+                let m = self.view().plan_move(i, self.states[i].decision.wheels, dt);
                 self.apply_move(i, &m);
             }
         }
@@ -464,7 +498,6 @@ impl Simulation {
     fn view(&self) -> WorldView<'_> {
         WorldView {
             robots: &self.robots,
-            states: &self.states,
             walls: &self.walls,
             bodies: &self.bodies,
             poses: &self.poses,
@@ -486,7 +519,6 @@ impl Simulation {
 /// controllers, which are not shared between threads).
 struct WorldView<'a> {
     robots: &'a [RobotSpec],
-    states: &'a [RobotState],
     walls: &'a Walls,
     bodies: &'a Bodies,
     poses: &'a [Pose],
@@ -498,15 +530,9 @@ impl WorldView<'_> {
     /// Plans robot `i`'s move along its arc for `dt` against the walls and the other
     /// robots where they are now, stopping translation at the first contact (a disc
     /// may always turn in place). Reads only; [`Self::apply_move`] commits it.
-    fn plan_move(&self, i: usize, dt: f64) -> Move {
+    fn plan_move(&self, i: usize, wheels: WheelCommand, dt: f64) -> Move {
         let spec = &self.robots[i];
-        let st = self.states[i];
-        let (l, r) = actual_wheels(
-            &spec.body,
-            spec.motor_gain,
-            st.decision.wheels.left_rad_s,
-            st.decision.wheels.right_rad_s,
-        );
+        let (l, r) = actual_wheels(&spec.body, spec.motor_gain, wheels.left_rad_s, wheels.right_rad_s);
         let (v, w) = body_speeds(&spec.body, l, r);
         let start = self.poses[i];
         let end = integrate(start, v, w, dt);
