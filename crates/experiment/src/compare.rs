@@ -7,6 +7,7 @@ use crate::plot::{self, BarPlot, Series, XyPlot};
 use crate::report::ReportError;
 use crate::run::{RunResult, simulate};
 use crate::scenario::{self, Override, Scenario};
+use crate::stats::{max, mean, quartiles};
 use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -82,24 +83,6 @@ pub fn run_comparison(scenarios: &Path, seeds: &[u64], lengths: &[usize]) -> Res
 
 fn vals(runs: &[RunResult], robot: &str, key: &str) -> Vec<f64> {
     runs.iter().map(|r| r.metric(robot, key).unwrap_or(f64::NAN)).collect()
-}
-
-fn mean(v: &[f64]) -> f64 {
-    v.iter().sum::<f64>() / v.len().max(1) as f64
-}
-
-fn max(v: &[f64]) -> f64 {
-    v.iter().copied().fold(f64::NEG_INFINITY, f64::max)
-}
-
-fn quartiles(v: &[f64]) -> (f64, f64) {
-    let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
-    s.sort_by(f64::total_cmp);
-    if s.is_empty() {
-        return (f64::NAN, f64::NAN);
-    }
-    let q = |p: f64| s[((s.len() - 1) as f64 * p).round() as usize];
-    (q(0.25), q(0.75))
 }
 
 fn convoy_value(r: &RunResult, key: &str) -> f64 {

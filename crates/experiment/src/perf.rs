@@ -5,6 +5,7 @@
 
 use crate::run::{build, step_count};
 use crate::scenario;
+use crate::stats::median;
 use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
@@ -41,18 +42,6 @@ pub type Measure<'a> = dyn Fn(&SwarmCase) -> Result<SwarmSample, String> + 'a;
 pub const PEERS: [(usize, f64, f64); 4] =
     [(1, 214e3, 120e3), (10, 208e3, 204e3), (100, 135e3, 152e3), (1000, 30.8e3, 110e3)];
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n == 0 {
-        f64::NAN
-    } else if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
 /// Median of `runs` measurements: (wall s, steps, peak RSS).
 fn measure_median(measure: &Measure<'_>, case: &SwarmCase, runs: usize) -> Result<(f64, u64, u64), String> {
     let mut walls = Vec::new();
@@ -64,7 +53,7 @@ fn measure_median(measure: &Measure<'_>, case: &SwarmCase, runs: usize) -> Resul
         rss = rss.max(s.peak_rss_bytes);
         steps = s.steps;
     }
-    Ok((median(walls), steps, rss))
+    Ok((median(&walls), steps, rss))
 }
 
 /// Median wall time of the paper-fig5 simulation (world built, all steps, no logs
@@ -81,7 +70,7 @@ pub fn paper_simulation_s(scenarios: &Path, runs: usize) -> Result<f64, String> 
         }
         v.push(t.elapsed().as_secs_f64());
     }
-    Ok(median(v))
+    Ok(median(&v))
 }
 
 /// What this machine is (CPU model and core count, from /proc/cpuinfo).

@@ -5,6 +5,7 @@
 
 use crate::run::{RunError, RunResult, simulate, write_trajectory_plots};
 use crate::scenario::{self, Override, Scenario, ScenarioError};
+use crate::stats::{max, mean, min};
 use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -98,18 +99,6 @@ pub fn run_paper_study(scenarios: &Path, seeds: &[u64]) -> Result<PaperStudy, Re
 /// Values of one metric over seeds.
 fn values(runs: &[RunResult], robot: &str, metric: &str) -> Vec<f64> {
     runs.iter().map(|r| r.metric(robot, metric).unwrap_or(f64::NAN)).collect()
-}
-
-fn mean(v: &[f64]) -> f64 {
-    v.iter().sum::<f64>() / v.len().max(1) as f64
-}
-
-fn max(v: &[f64]) -> f64 {
-    v.iter().copied().fold(f64::NEG_INFINITY, f64::max)
-}
-
-fn min(v: &[f64]) -> f64 {
-    v.iter().copied().fold(f64::INFINITY, f64::min)
 }
 
 /// One finding of the paper, checked.

@@ -435,6 +435,8 @@ impl Simulation {
         moves.resize(n, Move::default());
         conflict.resize(n, false);
         {
+            // built field by field (not `self.view()`): agents and states are borrowed
+            // mutably beside it
             let view = WorldView {
                 robots: &self.robots,
                 walls: &self.walls,
