@@ -172,8 +172,14 @@ fn failed_runs_are_recorded_and_exit_1() {
     assert!(stderr(&o).contains("2 of 4 runs failed"), "{}", stderr(&o));
     let csv = read_string(&out.join("results.csv"));
     let rows: Vec<&str> = csv.lines().collect();
-    assert!(rows[1].starts_with("0000,0.05,1,ok,"), "{}", rows[1]);
-    assert!(rows[3].starts_with("0002,-0.05,1,failed,") && rows[3].contains("distance_m"), "{}", rows[3]);
+    assert!(rows[1].starts_with("0000,0.05,1,") && rows[1].ends_with(",ok,"), "{}", rows[1]);
+    assert!(
+        rows[3].starts_with("0002,-0.05,1,")
+            && rows[3].contains(",failed,")
+            && rows[3].contains("distance_m"),
+        "{}",
+        rows[3]
+    );
 }
 
 #[test]

@@ -475,15 +475,22 @@ mod tests {
         let rows: Vec<&str> = csv.lines().collect();
         assert_eq!(rows.len(), 7);
         assert!(
-            rows[0].starts_with("run,robots.leader.wall_follow.distance_m,seed,status,leader."),
+            rows[0].starts_with("run,robots.leader.wall_follow.distance_m,seed,leader.")
+                && rows[0].ends_with(",status,error"),
             "{}",
             rows[0]
         );
-        assert!(rows[1].starts_with("0000,0.05,1,ok,"), "{}", rows[1]);
+        assert!(rows[1].starts_with("0000,0.05,1,") && rows[1].ends_with(",ok,"), "{}", rows[1]);
         assert!(
-            rows[2].starts_with("0001,0.05,2,failed,") && rows[2].ends_with("panicked: injected for seed 2")
+            rows[2].starts_with("0001,0.05,2,") && rows[2].ends_with(",failed,panicked: injected for seed 2")
         );
-        assert!(rows[3].starts_with("0002,-1.0,1,failed,") && rows[3].contains("distance_m"), "{}", rows[3]);
+        assert!(
+            rows[3].starts_with("0002,-1.0,1,")
+                && rows[3].contains(",failed,")
+                && rows[3].contains("distance_m"),
+            "{}",
+            rows[3]
+        );
         // a second call retries nothing by default, the failed ones with retry_failed
         let rep = run_with(&s, &out, &opts, &Quiet, &runner).unwrap();
         assert_eq!((rep.ran, rep.skipped, rep.failed), (0, 6, 4));

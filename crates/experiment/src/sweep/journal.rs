@@ -358,9 +358,9 @@ pub fn results_csv(records: &[&Record], params: &[String], robots: &[String]) ->
     let mut w = csv_writer();
     let mut header: Vec<&str> = vec!["run"];
     header.extend(params.iter().map(String::as_str));
-    header.extend(["seed", "status"]);
+    header.push("seed");
     header.extend(metrics.iter().map(String::as_str));
-    header.push("error");
+    header.extend(["status", "error"]);
     w.write_record(&header).map_err(csv_err)?;
     for r in sorted {
         let cells = cells(r);
@@ -370,10 +370,10 @@ pub fn results_csv(records: &[&Record], params: &[String], robots: &[String]) ->
             row.push(r.params.get(i).cloned().unwrap_or_default());
         }
         row.push(r.seed.to_string());
-        row.push(r.status.as_str().to_owned());
         for key in &keys {
             row.push(cells.get(key).cloned().unwrap_or_default());
         }
+        row.push(r.status.as_str().to_owned());
         row.push(r.error.clone().unwrap_or_default());
         w.write_record(&row).map_err(csv_err)?;
     }
@@ -503,11 +503,11 @@ mod tests {
         let lines: Vec<&str> = csv.lines().collect();
         assert_eq!(
             lines[0],
-            "run,robots.follower.track.mirror_filter,x,seed,status,leader.b_only_here,leader.laps,leader.ok,follower.a,follower.zigzag,convoy.gap.max,error"
+            "run,robots.follower.track.mirror_filter,x,seed,leader.b_only_here,leader.laps,leader.ok,follower.a,follower.zigzag,convoy.gap.max,status,error"
         );
-        assert_eq!(lines[1], "0000,none,\"a,b\",10,failed,,,,,,,\"boom, \"\"quoted\"\"\"");
-        assert_eq!(lines[2], "0001,none,\"a,b\",11,ok,,2.0,true,1,0.5,0.1,");
-        assert_eq!(lines[3], "0002,none,\"a,b\",12,ok,,,,,,,");
+        assert_eq!(lines[1], "0000,none,\"a,b\",10,,,,,,,failed,\"boom, \"\"quoted\"\"\"");
+        assert_eq!(lines[2], "0001,none,\"a,b\",11,,2.0,true,1,0.5,0.1,ok,");
+        assert_eq!(lines[3], "0002,none,\"a,b\",12,,,,,,,ok,");
         assert_eq!(lines.len(), 4);
         assert!(csv.ends_with('\n') && !csv.contains('\r'));
         let timing = String::from_utf8(timing_csv(&[&r1, &r0]).unwrap()).unwrap();

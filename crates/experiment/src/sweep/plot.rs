@@ -63,8 +63,11 @@ pub fn plot(req: &PlotRequest) -> Result<PathBuf, SweepError> {
         return Err(input("not a sweep's results.csv (no seed and status columns)".to_owned()));
     };
     let params: Vec<&str> = header[1..seed_col].iter().map(String::as_str).chain(["seed"]).collect();
-    let metrics: Vec<&str> =
-        header[status_col + 1..].iter().map(String::as_str).filter(|h| *h != "error").collect();
+    let metrics: Vec<&str> = header[seed_col + 1..]
+        .iter()
+        .map(String::as_str)
+        .filter(|h| *h != "status" && *h != "error")
+        .collect();
     let param_col = |flag: &str, name: &str| {
         if params.contains(&name) {
             Ok(col(name).unwrap_or(seed_col))
@@ -192,10 +195,10 @@ mod tests {
         std::fs::create_dir_all(&d).unwrap();
         std::fs::write(
             d.join(RESULTS),
-            "run,f,d,seed,status,leader.laps,error\n\
-             0000,none,0.05,1,ok,2.0,\n0001,none,0.05,2,ok,3.0,\n\
-             0002,none,0.06,1,failed,,boom\n0003,none,0.06,2,ok,1.5,\n\
-             0004,farther,0.05,1,ok,2.5,\n0005,farther,0.05,2,ok,,\n",
+            "run,f,d,seed,leader.laps,status,error\n\
+             0000,none,0.05,1,2.0,ok,\n0001,none,0.05,2,3.0,ok,\n\
+             0002,none,0.06,1,,failed,boom\n0003,none,0.06,2,1.5,ok,\n\
+             0004,farther,0.05,1,2.5,ok,\n0005,farther,0.05,2,,ok,\n",
         )
         .unwrap();
         let req = |x: &str, y: &str, group: Option<&str>| PlotRequest {

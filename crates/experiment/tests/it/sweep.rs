@@ -67,18 +67,18 @@ fn same_results_for_any_jobs_and_shards() {
     assert_eq!(lines.len(), 9);
     assert!(
         lines[0].starts_with(
-            "run,experiment.duration_s,robots.leader.wall_follow.distance_m,media.rab.bearing_noise_deg,seed,status,leader.contacts,leader.laps,"
+            "run,experiment.duration_s,robots.leader.wall_follow.distance_m,media.rab.bearing_noise_deg,seed,leader.contacts,leader.laps,"
         ),
         "{}",
         lines[0]
     );
-    assert!(lines[0].ends_with(",error"));
+    assert!(lines[0].ends_with(",status,error"));
     assert!(!lines[0].contains("controller"), "strings are not metrics");
     // row-major grid, seeds in the spec's order
-    assert!(lines[1].starts_with("0000,2.0,0.05,1.0,3,ok,"), "{}", lines[1]);
-    assert!(lines[2].starts_with("0001,2.0,0.05,1.0,1,ok,"), "{}", lines[2]);
-    assert!(lines[3].starts_with("0002,2.0,0.05,3.0,3,ok,"), "{}", lines[3]);
-    assert!(lines[8].starts_with("0007,2.0,0.06,3.0,1,ok,"), "{}", lines[8]);
+    assert!(lines[1].starts_with("0000,2.0,0.05,1.0,3,") && lines[1].ends_with(",ok,"), "{}", lines[1]);
+    assert!(lines[2].starts_with("0001,2.0,0.05,1.0,1,") && lines[2].ends_with(",ok,"), "{}", lines[2]);
+    assert!(lines[3].starts_with("0002,2.0,0.05,3.0,3,") && lines[3].ends_with(",ok,"), "{}", lines[3]);
+    assert!(lines[8].starts_with("0007,2.0,0.06,3.0,1,") && lines[8].ends_with(",ok,"), "{}", lines[8]);
 
     // two shards (and three), merged: byte-identical
     for n in [2, 3] {
