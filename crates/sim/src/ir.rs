@@ -1,8 +1,8 @@
 //! The e-puck's 8 IR proximity sensors (ps0 front-right ... ps7 front-left).
 //!
-//! Each sensor is a ray from its mounting point along its mounting direction
-//! (Webots positions and angles, epuck.md). The distance to the first wall or other
-//! robot along it maps to a raw value through the measured response table (Webots
+//! Each sensor is a fan of rays from its mounting point around its mounting
+//! direction (Webots positions and angles; three rays over +-15 degrees as in Enki,
+//! epuck.md), reading the nearest obstacle any of them hits. That distance maps to a raw value through the measured response table (Webots
 //! `E-puckDistanceSensor.proto` lookup table: linear interpolation, clamped beyond
 //! its ends), with Gaussian noise of sigma = table fraction x value. Raw values are
 //! rounded and clamped to 0..=4095 as the robot reports them.
@@ -20,14 +20,18 @@ pub struct IrModel {
     params: IrParams,
     max_range_m: f64,
     reach_m: f64,
-    dirs: [Vec2; 8],
+    /// Ray directions per sensor (robot frame): the mounting direction plus the
+    /// aperture offsets.
+    dirs: Vec<[Vec2; 8]>,
 }
 
 impl IrModel {
     /// A model from its parameters (the table must be non-empty, distances increasing).
     pub fn new(params: IrParams) -> Self {
         let max_range_m = params.table.last().map_or(0.0, |t| t.0);
-        let dirs = params.angles_rad.map(Vec2::from_angle);
+        let offsets: &[f64] =
+            if params.ray_offsets_rad.is_empty() { &[0.0] } else { &params.ray_offsets_rad };
+        let dirs = offsets.iter().map(|o| params.angles_rad.map(|a| Vec2::from_angle(a + o))).collect();
         let reach_m = params.positions.iter().map(|p| p.norm()).fold(0.0, f64::max) + max_range_m;
         IrModel { params, max_range_m, reach_m, dirs }
     }
@@ -74,21 +78,24 @@ impl IrModel {
         let (sn, cs) = near.sin_cos;
         let rot = |v: Vec2| Vec2::new(cs * v.x - sn * v.y, sn * v.x + cs * v.y);
         let o = pose.position() + rot(self.params.positions[k]);
-        let dir = rot(self.dirs[k]);
         let mut best = self.max_range_m;
         let mut hit = false;
-        for s in &near.segments {
-            if let Some(t) = s.ray_hit(o, dir, best) {
-                best = t;
-                hit = true;
-            }
-        }
         // a body reads as a wall `1 / body_reflection` times farther
-        let k = self.params.body_reflection;
-        for &(c, r) in &near.discs {
-            if let Some(t) = ray_circle(o, dir, c, r, best * k) {
-                best = t / k;
-                hit = true;
+        let kb = self.params.body_reflection;
+        // the sensor reads its nearest obstacle over its rays (its aperture)
+        for dirs in &self.dirs {
+            let dir = rot(dirs[k]);
+            for s in &near.segments {
+                if let Some(t) = s.ray_hit(o, dir, best) {
+                    best = t;
+                    hit = true;
+                }
+            }
+            for &(c, r) in &near.discs {
+                if let Some(t) = ray_circle(o, dir, c, r, best * kb) {
+                    best = t / kb;
+                    hit = true;
+                }
             }
         }
         hit.then_some(best)

@@ -64,6 +64,10 @@ pub struct IrParams {
     pub table: Vec<(f64, f64, f64)>,
     /// Multiplier of the table's noise (0 = noiseless, 1 = the table's).
     pub noise_scale: f64,
+    /// Angular offsets of each sensor's rays from its mounting direction, rad: the
+    /// sensor reads the nearest obstacle any ray hits (Enki: three rays over
+    /// +-15 degrees, epuck.md). Empty means one ray.
+    pub ray_offsets_rad: Vec<f64>,
     /// Reflection factor of robot bodies relative to a white wall, in (0, 1]: a body at
     /// distance `d` reads as a wall at `d / factor` (Webots' reflection factor,
     /// `0.2 + 0.8 red (1 - 0.5 roughness)(1 - 0.5 occlusion)`, epuck.md). Default 0.5,
@@ -112,6 +116,8 @@ impl Default for IrParams {
                 (0.07, 67.19, 0.04897),
             ],
             noise_scale: 1.0,
+            // Enki's three rays over +-15 degrees (epuck.md)
+            ray_offsets_rad: vec![-15f64.to_radians(), 0.0, 15f64.to_radians()],
             body_reflection: 0.5,
         }
     }
