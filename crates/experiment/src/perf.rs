@@ -34,6 +34,9 @@ pub struct SwarmSample {
     pub peak_rss_bytes: u64,
 }
 
+/// Simulated time of the cost-against-N comparison, s.
+const FLAT_SECONDS: f64 = 30.0;
+
 /// Measures a case once (the CLI runs `wallfollow bench swarm` as a child process).
 pub type Measure<'a> = dyn Fn(&SwarmCase) -> Result<SwarmSample, String> + 'a;
 
@@ -120,7 +123,6 @@ pub fn write_performance_report(
     );
     let sizes: [(usize, f64); 6] =
         [(1, 600.0), (10, 600.0), (100, 600.0), (1000, 60.0), (10_000, 20.0), (100_000, 4.0)];
-    let mut ns_per = Vec::new();
     let mut at_1000 = 0.0;
     let mut rss_100k = 0u64;
     for (n, secs) in sizes {
@@ -128,9 +130,6 @@ pub fn write_performance_report(
         let (wall, steps, rss) = measure_median(measure, &case, runs)?;
         let rs = (n as u64 * steps) as f64 / wall;
         let ns = 1e9 / rs;
-        if n >= 100 {
-            ns_per.push(ns);
-        }
         if n == 1000 {
             at_1000 = rs;
         }
@@ -152,13 +151,31 @@ pub fn write_performance_report(
             rss as f64 / 1048576.0
         );
     }
-    let flat =
-        ns_per.iter().copied().fold(0.0, f64::max) / ns_per.iter().copied().fold(f64::INFINITY, f64::min);
     let _ = writeln!(
         md,
         "\nPeer columns: their robot-steps/s (benchmark.md, same workload and machine kind) and this \
          project's multiple of it.\n"
     );
+    // scaling at equal simulated time: the cost of a robot-step depends on how often
+    // robots are near walls and each other, which changes as the swarm mixes, so N
+    // is compared over the same simulated time
+    let _ = writeln!(
+        md,
+        "## Cost per robot-step against N\n\nEvery N over the same {FLAT_SECONDS} s of simulated time (the \
+         swarm's state, how often robots are near walls and each other, changes over a run).\n\n\
+         | N | ns / robot-step |\n|---|---|"
+    );
+    let mut ns_per = Vec::new();
+    for n in [100, 1000, 10_000, 100_000] {
+        let case = SwarmCase { robots: n, sim_seconds: FLAT_SECONDS, threads: 1, rab: false };
+        let (wall, steps, _) = measure_median(measure, &case, runs.min(3))?;
+        let ns = wall * 1e9 / (n as u64 * steps) as f64;
+        ns_per.push(ns);
+        let _ = writeln!(md, "| {n} | {ns:.0} |");
+    }
+    let flat =
+        ns_per.iter().copied().fold(0.0, f64::max) / ns_per.iter().copied().fold(f64::INFINITY, f64::min);
+    let _ = writeln!(md);
     // threads
     let _ = writeln!(md, "## Threads\n\n| N | threads | robot-steps/s | speed-up |\n|---|---|---|---|");
     let mut speedups = Vec::new();
@@ -222,7 +239,7 @@ pub fn write_performance_report(
     md.push_str(&row(
         "cost per robot-step, N = 100 to 100,000",
         "rises <= 1.5x",
-        format!("{flat:.2}x (largest / smallest)"),
+        format!("{flat:.2}x (largest / smallest, equal simulated time)"),
         flat <= 1.5,
     ));
     md.push_str(&row(
