@@ -82,17 +82,26 @@ impl IrModel {
         let mut hit = false;
         // a body reads as a wall `1 / body_reflection` times farther
         let kb = self.params.body_reflection;
-        // the sensor reads its nearest obstacle over its rays (its aperture)
-        for dirs in &self.dirs {
-            let dir = rot(dirs[k]);
-            for s in &near.segments {
-                if let Some(t) = s.ray_hit(o, dir, best) {
+        // the sensor reads its nearest obstacle over its rays (its aperture); an
+        // obstacle out of this sensor's reach is skipped once for all its rays
+        let reach = self.max_range_m;
+        for seg in &near.segments {
+            if seg.distance(o) > reach {
+                continue;
+            }
+            for dirs in &self.dirs {
+                if let Some(t) = seg.ray_hit(o, rot(dirs[k]), best) {
                     best = t;
                     hit = true;
                 }
             }
-            for &(c, r) in &near.discs {
-                if let Some(t) = ray_circle(o, dir, c, r, best * kb) {
+        }
+        for &(c, r) in &near.discs {
+            if (c - o).norm() - r > reach * kb {
+                continue;
+            }
+            for dirs in &self.dirs {
+                if let Some(t) = ray_circle(o, rot(dirs[k]), c, r, best * kb) {
                     best = t / kb;
                     hit = true;
                 }
