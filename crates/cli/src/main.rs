@@ -286,15 +286,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Merge(args) => {
             let r = sweep::merge(&args.dirs, &args.out)?;
             println!("merged {} shard(s): {} runs; wrote {}", args.dirs.len(), r.runs, r.results.display());
-            if r.failed > 0 {
-                anyhow::bail!(
-                    "{} of {} runs failed (status \"failed\" in {})",
-                    r.failed,
-                    r.runs,
-                    r.results.display()
-                );
-            }
-            Ok(())
+            runs_ok(r.failed, r.runs, &r.results)
         }
         Command::Plot(args) => {
             let req =
@@ -436,13 +428,13 @@ fn sweep_command(a: SweepArgs) -> anyhow::Result<()> {
         per_run(r.setup_s),
         r.results.display()
     );
-    if r.failed > 0 {
-        anyhow::bail!(
-            "{} of {} runs failed (status \"failed\" in {})",
-            r.failed,
-            r.runs,
-            r.results.display()
-        );
+    runs_ok(r.failed, r.runs, &r.results)
+}
+
+/// A sweep or merge whose runs partly failed exits 1, naming where to look.
+fn runs_ok(failed: usize, runs: usize, results: &std::path::Path) -> anyhow::Result<()> {
+    if failed > 0 {
+        anyhow::bail!("{failed} of {runs} runs failed (status \"failed\" in {})", results.display());
     }
     Ok(())
 }
