@@ -36,12 +36,6 @@ pub fn wrap_angle(a: f64) -> f64 {
     if w <= -PI { w + 2.0 * PI } else { w }
 }
 
-/// Clamps `x` to `[-limit, limit]`.
-#[inline]
-pub fn clamp_abs(x: f64, limit: f64) -> f64 {
-    x.clamp(-limit, limit)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -6,7 +6,7 @@
 
 use serde_json::{Map, Value, json};
 use wallfollow_control::Mode;
-use wallfollow_sim::{Provenance, Simulation, Vec2, WallSpec, WorldSpec};
+use wallfollow_sim::{Simulation, Vec2, WallSpec, WorldSpec};
 
 /// What a robot is measured as.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -598,11 +598,6 @@ pub fn signed_polyline_distance(line: &[Vec2], p: Vec2) -> f64 {
             best.0 * best.1
         }
     }
-}
-
-/// Whether a detection was a reflected copy (for logs).
-pub fn is_mirror(p: &Provenance) -> bool {
-    p.is_reflection()
 }
 
 #[cfg(test)]

@@ -259,7 +259,6 @@ impl RabMedium {
         if !p.enabled {
             return;
         }
-        let _ = poses;
         let pose = &poses[me];
         let r = pose.position();
         let me_id = me as RobotId;

@@ -68,8 +68,7 @@ impl Walls {
                 next.push(q);
             }
         }
-        // drop degenerate segments from adjacency by keeping them (zero length never
-        // hits a ray) — they are harmless in every query below.
+        // zero-length segments stay in the lists: no ray or sweep ever hits them
         let (mut lo, mut hi) =
             (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(-f64::INFINITY, -f64::INFINITY));
         for s in &segments {
