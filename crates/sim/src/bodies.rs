@@ -13,6 +13,9 @@ pub struct Bodies {
     radius: Vec<f64>,
     max_radius: f64,
     grid: Grid,
+    /// Centre and radius of each body in the grid's item order, so that a query
+    /// reads the discs of a row of cells from contiguous memory.
+    by_cell: Vec<(Vec2, f64)>,
 }
 
 impl Bodies {
@@ -23,6 +26,7 @@ impl Bodies {
             radius: Vec::new(),
             max_radius: 0.0,
             grid: Grid::new(GridShape::covering(Vec2::default(), Vec2::default(), BODY_CELL_M, 1)),
+            by_cell: Vec::new(),
         }
     }
 
@@ -57,6 +61,9 @@ impl Bodies {
         // bodies are indexed by their centres (one cell each, no de-duplication
         // needed); queries widen their box by the largest radius instead
         self.grid.rebuild(self.pos.iter().map(|&p| (p, p)));
+        self.by_cell.clear();
+        let (pos, radius) = (&self.pos, &self.radius);
+        self.by_cell.extend(self.grid.items().iter().map(|&j| (pos[j as usize], radius[j as usize])));
     }
 
     /// Number of bodies.
@@ -88,9 +95,23 @@ impl Bodies {
 
     /// Calls `f(i)` for each body whose disc's box may overlap `[lo, hi]` (a superset).
     #[inline]
-    pub fn near(&self, lo: Vec2, hi: Vec2, f: impl FnMut(u32)) {
+    pub fn near(&self, lo: Vec2, hi: Vec2, mut f: impl FnMut(u32)) {
         let r = Vec2::new(self.max_radius, self.max_radius);
-        self.grid.query(lo - r, hi + r, f);
+        let items = self.grid.items();
+        self.grid.point_spans(lo - r, hi + r, |s, e| items[s..e].iter().for_each(|&j| f(j)));
+    }
+
+    /// [`Self::near`], also passing each body's centre and radius (m) at the last
+    /// rebuild: `f(i, centre, radius)`.
+    #[inline]
+    pub fn near_discs(&self, lo: Vec2, hi: Vec2, mut f: impl FnMut(u32, Vec2, f64)) {
+        let r = Vec2::new(self.max_radius, self.max_radius);
+        let items = self.grid.items();
+        self.grid.point_spans(lo - r, hi + r, |s, e| {
+            for (&j, &(c, rad)) in items[s..e].iter().zip(&self.by_cell[s..e]) {
+                f(j, c, rad);
+            }
+        });
     }
 
     /// Nearest body hit by the ray `o + s dir` (|dir| = 1), `s <= max_s`, skipping `skip`.

@@ -173,6 +173,29 @@ impl Grid {
         }
     }
 
+    /// For a grid whose items each lie in a single cell (points): calls `f(start,
+    /// end)` once per row of cells the box `[lo, hi]` overlaps, with the span of
+    /// [`Self::items`] those cells hold (the cells of a row are contiguous there).
+    /// Each item of the box's cells is in exactly one span, in a deterministic order.
+    #[inline]
+    pub fn point_spans(&self, lo: Vec2, hi: Vec2, mut f: impl FnMut(usize, usize)) {
+        let q = self.shape.range(lo, hi);
+        let nx = self.shape.nx;
+        for y in q.y0..=q.y1 {
+            let row = y * nx;
+            let (s, e) = (self.starts[(row + q.x0) as usize], self.starts[(row + q.x1) as usize + 1]);
+            if e > s {
+                f(s as usize, e as usize);
+            }
+        }
+    }
+
+    /// The items in cell order (each cell's items in index order).
+    #[inline]
+    pub fn items(&self) -> &[u32] {
+        &self.items
+    }
+
     /// Number of items.
     pub fn len(&self) -> usize {
         self.ranges.len()
@@ -208,6 +231,23 @@ mod tests {
                 prop_assert!(seen[i] <= 1);
                 if overlaps { prop_assert_eq!(seen[i], 1); }
             }
+        }
+
+        #[test]
+        fn point_spans_hold_exactly_the_points_of_the_query_cells(
+            points in prop::collection::vec((0.0..10.0f64, 0.0..10.0f64), 1..60),
+            q in (0.0..10.0f64, 0.0..10.0f64, 0.0..4.0f64, 0.0..4.0f64),
+        ) {
+            let shape = GridShape::covering(Vec2::new(0.0, 0.0), Vec2::new(13.0, 13.0), 0.7, 10_000);
+            let mut g = Grid::new(shape);
+            let pts: Vec<Vec2> = points.iter().map(|&(x, y)| Vec2::new(x, y)).collect();
+            g.rebuild(pts.iter().map(|&p| (p, p)));
+            let (lo, hi) = (Vec2::new(q.0, q.1), Vec2::new(q.0 + q.2, q.1 + q.3));
+            let mut via_spans = Vec::new();
+            g.point_spans(lo, hi, |s, e| via_spans.extend_from_slice(&g.items()[s..e]));
+            let mut via_query = Vec::new();
+            g.query(lo, hi, |i| via_query.push(i));
+            prop_assert_eq!(via_spans, via_query);
         }
     }
 }

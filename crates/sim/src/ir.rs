@@ -157,10 +157,9 @@ impl IrScratch {
         let c = pose.position();
         let h = Vec2::new(reach, reach);
         walls.near(c - h, c + h, |_, s| self.segments.push(*s));
-        bodies.near(c - h, c + h, |j| {
-            let j = j as usize;
-            if j != me {
-                self.discs.push((bodies.centre(j), bodies.radius(j)));
+        bodies.near_discs(c - h, c + h, |j, centre, rad| {
+            if j as usize != me {
+                self.discs.push((centre, rad));
             }
         });
     }

@@ -76,36 +76,107 @@ struct Neighbour {
     centre: Vec2,
     radius: f64,
     dist: f64,
+    /// A sender farther than `sqrt(refl_thr2)` from this body's centre cannot reach
+    /// the receiver through a reflection off it: such a copy would be too weak (the
+    /// bound is derived in [`RabMedium::receive_with`]).
+    refl_thr2: f64,
+}
+
+/// Directions seen from the receiver are cut into this many bins of equal
+/// pseudo-angle (about 11 deg each) for the line-of-sight index.
+const BINS: usize = 32;
+
+/// A monotone stand-in for the angle of `v` (the "diamond angle"): 0 along +x,
+/// 1 along +y, 2 along -x, 3 along -y, in [0, 4). One division, no trigonometry.
+#[inline]
+fn pseudo_angle(v: Vec2) -> f64 {
+    let s = v.x.abs() + v.y.abs();
+    if s == 0.0 {
+        return 0.0;
+    }
+    if v.y >= 0.0 {
+        if v.x >= 0.0 { v.y / s } else { 1.0 - v.x / s }
+    } else if v.x < 0.0 {
+        2.0 - v.y / s
+    } else {
+        3.0 + v.x / s
+    }
+}
+
+/// The direction bin of `v`.
+#[inline]
+fn bin_of(v: Vec2) -> usize {
+    ((pseudo_angle(v) * (BINS as f64 / 4.0)) as usize).min(BINS - 1)
 }
 
 /// A receiver's neighbourhood (bodies and wall segments within range), gathered
 /// once per period and reused between calls.
-#[derive(Debug, Clone, Default)]
+///
+/// The bodies are also indexed by the directions they cover as seen from the
+/// receiver: a body can cut a path that ends at the receiver only if it covers that
+/// path's direction, so each line-of-sight test against bodies looks at the few
+/// bodies of one bin instead of the whole neighbourhood.
+#[derive(Debug, Clone)]
 pub struct RabScratch {
     bodies: Vec<Neighbour>,
     segments: Vec<(u32, crate::geometry::Segment)>,
+    /// Bodies near enough to the receiver to reflect any sender's signal to it
+    /// (indices into `bodies`); the others only reflect senders close to them.
+    close: Vec<u32>,
+    /// `bin_items[bin_start[b]..bin_start[b + 1]]` are the bodies (indices into
+    /// `bodies`) that cover direction bin `b`.
+    bin_start: [u32; BINS + 1],
+    bin_items: Vec<u32>,
+    /// Per body, its first and last bin (counter-clockwise).
+    spans: Vec<(u8, u8)>,
+}
+
+impl Default for RabScratch {
+    fn default() -> Self {
+        Self::with_capacity(0)
+    }
 }
 
 impl RabScratch {
     /// Buffers with room for `n` neighbours and `n / 4` wall segments.
     pub fn with_capacity(n: usize) -> Self {
-        RabScratch { bodies: Vec::with_capacity(n), segments: Vec::with_capacity(n / 4) }
+        RabScratch {
+            bodies: Vec::with_capacity(n),
+            segments: Vec::with_capacity(n / 4),
+            close: Vec::with_capacity(n / 4),
+            bin_start: [0; BINS + 1],
+            bin_items: Vec::with_capacity(4 * n),
+            spans: Vec::with_capacity(n),
+        }
     }
 
-    fn gather(&mut self, me: usize, r: Vec2, range: f64, walls: &Walls, bodies: &Bodies) {
+    /// Gathers the neighbourhood of the receiver `me` at `r` and indexes it. `k_refl`
+    /// is the body-reflection bound per metre of radius (`range rho_body / 2`).
+    fn gather(&mut self, me: usize, r: Vec2, range: f64, k_refl: f64, walls: &Walls, bodies: &Bodies) {
         self.bodies.clear();
         self.segments.clear();
+        self.close.clear();
         let h = Vec2::new(range, range);
-        bodies.near(r - h, r + h, |j| {
+        bodies.near_discs(r - h, r + h, |j, c, rad| {
             let j = j as usize;
             if j == me {
                 return;
             }
-            let c = bodies.centre(j);
-            let rad = bodies.radius(j);
-            let dist = (c - r).norm();
-            if dist <= range + rad {
-                self.bodies.push(Neighbour { index: j, centre: c, radius: rad, dist });
+            let v = c - r;
+            let reach = range + rad;
+            if v.norm2() > reach * reach {
+                return;
+            }
+            let dist = v.norm();
+            {
+                let surface = dist - rad;
+                let refl_thr2 = if surface > 0.0 {
+                    let t = k_refl * rad / surface + rad;
+                    t * t
+                } else {
+                    f64::INFINITY
+                };
+                self.bodies.push(Neighbour { index: j, centre: c, radius: rad, dist, refl_thr2 });
             }
         });
         walls.near(r - h, r + h, |k, seg| {
@@ -113,6 +184,67 @@ impl RabScratch {
                 self.segments.push((k, *seg));
             }
         });
+        // the direction index: each body's bins, counted, then filled
+        self.spans.clear();
+        let mut count = [0u32; BINS];
+        for (k, nb) in self.bodies.iter().enumerate() {
+            // widened a little so that rounding never drops a body from a bin it
+            // touches (an extra candidate costs one exact test, nothing else)
+            let a = nb.radius * (1.0 + 1e-9) + 1e-12;
+            let v = nb.centre - r;
+            let span = if nb.dist <= a {
+                (0, BINS as u8 - 1) // the receiver is inside: every direction
+            } else {
+                let c = (nb.dist * nb.dist - a * a).sqrt();
+                let lo = bin_of(v * c - v.perp() * a);
+                let hi = bin_of(v * c + v.perp() * a);
+                (lo as u8, hi as u8)
+            };
+            self.spans.push(span);
+            for_bins(span, |b| count[b] += 1);
+            if nb.refl_thr2 > CLOSE_THR2 {
+                self.close.push(k as u32);
+            }
+        }
+        let mut acc = 0;
+        for b in 0..BINS {
+            self.bin_start[b] = acc;
+            acc += count[b];
+        }
+        self.bin_start[BINS] = acc;
+        self.bin_items.clear();
+        self.bin_items.resize(acc as usize, 0);
+        let mut fill = [0u32; BINS];
+        fill.copy_from_slice(&self.bin_start[..BINS]);
+        for (k, &span) in self.spans.iter().enumerate() {
+            for_bins(span, |b| {
+                self.bin_items[fill[b] as usize] = k as u32;
+                fill[b] += 1;
+            });
+        }
+    }
+
+    /// The bodies (indices into `bodies`) that cover the direction `v` from the receiver.
+    #[inline]
+    fn in_direction(&self, v: Vec2) -> &[u32] {
+        let b = bin_of(v);
+        &self.bin_items[self.bin_start[b] as usize..self.bin_start[b + 1] as usize]
+    }
+}
+
+/// Bodies whose reflection threshold is above this (squared, m^2) are the receiver's
+/// "close" bodies and are checked against every sender; the others are checked only
+/// against the senders near them.
+const CLOSE_THR2: f64 = 0.15 * 0.15;
+
+/// Calls `f` for every bin from `span.0` to `span.1` counter-clockwise.
+#[inline]
+fn for_bins(span: (u8, u8), mut f: impl FnMut(usize)) {
+    let (lo, hi) = (span.0 as usize, span.1 as usize);
+    if lo <= hi {
+        (lo..=hi).for_each(&mut f);
+    } else {
+        (lo..BINS).chain(0..=hi).for_each(&mut f);
     }
 }
 
@@ -254,6 +386,33 @@ impl RabMedium {
         out: &mut Vec<Detection>,
         scratch: &mut RabScratch,
     ) {
+        self.receive_impl::<true, R>(me, poses, walls, bodies, rng, out, scratch);
+    }
+
+    /// The reception. With `PRUNE` false every candidate path is tested exhaustively
+    /// (the reference the pruned version is checked against); both give the same
+    /// detections.
+    ///
+    /// # Pruning
+    /// - Line of sight to the receiver is tested only against the bodies that cover
+    ///   the path's direction ([`RabScratch`]).
+    /// - A reflection off a body of radius `a` has `L_eq = d_s d_r / d_i + d_s` with
+    ///   `d_i < f <= a / 2` (module docs), so `L_eq > 2 d_s d_r / a`. It is received
+    ///   only if `L_eq / rho <= range`, which needs `d_s d_r < range rho a / 2`, where
+    ///   `d_s`, `d_r` are at least the sender's and the receiver's distances to the
+    ///   body's surface. A body far from the receiver therefore reflects only senders
+    ///   close to it.
+    #[allow(clippy::too_many_arguments)]
+    fn receive_impl<const PRUNE: bool, R: Rng + ?Sized>(
+        &self,
+        me: usize,
+        poses: &[Pose],
+        walls: &Walls,
+        bodies: &Bodies,
+        rng: &mut R,
+        out: &mut Vec<Detection>,
+        scratch: &mut RabScratch,
+    ) {
         out.clear();
         let p = &self.params;
         if !p.enabled {
@@ -264,24 +423,41 @@ impl RabMedium {
         let me_id = me as RobotId;
         let own_sigma = p.own_range_sigma;
         let range = p.range_m;
+        let k_refl = 0.5 * range * p.body_reflectivity;
 
         // The receiver's neighbourhood, gathered once: every body and wall segment
         // within range (all paths of length <= range stay within it).
-        scratch.gather(me, r, range, walls, bodies);
+        scratch.gather(me, r, range, k_refl, walls, bodies);
+        let scratch = &*scratch;
         let near = &scratch.bodies;
         let segs = &scratch.segments;
+        // whether the disc of neighbour `nb` cuts a -> b, given that a body farther
+        // from r than `reach` cannot
+        let cuts = |nb: &Neighbour, a: Vec2, d: Vec2, l2: f64, reach: f64| {
+            if nb.dist - nb.radius > reach {
+                return false;
+            }
+            let t = if l2 > 0.0 { ((nb.centre - a).dot(d) / l2).clamp(0.0, 1.0) } else { 0.0 };
+            (a + d * t - nb.centre).norm2() < nb.radius * nb.radius
+        };
         // whether a body (other than `skip`) cuts the segment a -> b (both within range
-        // of the receiver r; a body farther from r than both ends cannot cut it)
+        // of the receiver r)
         let body_blocks = |a: Vec2, b: Vec2, skip: [usize; 3]| {
             let d = b - a;
             let l2 = d.norm2();
             let reach = (a - r).norm().max((b - r).norm());
-            near.iter().any(|nb| {
-                if nb.dist - nb.radius > reach || skip.contains(&nb.index) {
-                    return false;
-                }
-                let t = if l2 > 0.0 { ((nb.centre - a).dot(d) / l2).clamp(0.0, 1.0) } else { 0.0 };
-                (a + d * t - nb.centre).norm2() < nb.radius * nb.radius
+            near.iter().any(|nb| !skip.contains(&nb.index) && cuts(nb, a, d, l2, reach))
+        };
+        // the same for a segment from q to the receiver, `len` = |q - r|
+        let body_blocks_to_r = |q: Vec2, len: f64, skip: [usize; 3]| {
+            if !PRUNE {
+                return body_blocks(q, r, skip);
+            }
+            let d = r - q;
+            let l2 = d.norm2();
+            scratch.in_direction(q - r).iter().any(|&k| {
+                let nb = &near[k as usize];
+                !skip.contains(&nb.index) && cuts(nb, q, d, l2, len)
             })
         };
         // whether a wall segment (other than two skipped) cuts a -> b
@@ -298,7 +474,7 @@ impl RabMedium {
                 let at_vertex = (q - s.a).norm2() == 0.0 || (q - s.b).norm2() == 0.0;
                 let skip_other =
                     if at_vertex { if (q - s.a).norm2() == 0.0 { pa } else { pb } } else { None };
-                if wall_blocks(r, q, Some(seg), skip_other) || body_blocks(r, q, [me, me, me]) {
+                if wall_blocks(r, q, Some(seg), skip_other) || body_blocks_to_r(q, d, [me, me, me]) {
                     return;
                 }
                 let id = walls.id(seg);
@@ -322,7 +498,7 @@ impl RabMedium {
                     let est_true = 0.5 * l_eq * p.wall_reflectivity / p.body_reflectivity;
                     if 2.0 * est_true / p.wall_reflectivity > range
                         || wall_blocks(r, q, None, None)
-                        || body_blocks(r, q, [me, j, j])
+                        || body_blocks_to_r(q, d, [me, j, j])
                     {
                         continue;
                     }
@@ -334,8 +510,6 @@ impl RabMedium {
         }
 
         // Other robots' messages.
-        let k_body = range * p.body_reflectivity * 0.5 * bodies.max_radius();
-        let sqrt_k = k_body.sqrt();
         for sn in near.iter() {
             let (si, s, dist) = (sn.index, sn.centre, sn.dist);
             if dist > range {
@@ -343,7 +517,7 @@ impl RabMedium {
             }
             let sid = si as RobotId;
             // direct path
-            if !wall_blocks(s, r, None, None) && !body_blocks(s, r, [me, si, si]) {
+            if !wall_blocks(s, r, None, None) && !body_blocks_to_r(s, dist, [me, si, si]) {
                 let est = self.noisy_range(dist, rng);
                 out.push(self.detect(pose, s, est, dist, sid, Provenance::Direct, rng));
             }
@@ -384,42 +558,30 @@ impl RabMedium {
                 if wall_blocks(s, q, Some(k), None)
                     || wall_blocks(q, r, Some(k), None)
                     || body_blocks(s, q, [me, si, si])
-                    || body_blocks(q, r, [me, si, si])
+                    || body_blocks_to_r(q, path * t, [me, si, si])
                 {
                     continue;
                 }
                 let est = self.noisy_range(path / p.wall_reflectivity, rng);
                 out.push(self.detect(pose, q, est, path, sid, Provenance::Wall(walls.id(k)), rng));
             }
-            // body reflections: only a body near the receiver or near the sender can
-            // return enough (d_s d_r <= range rho f, module docs)
+            // body reflections: only bodies that pass the bound (pruning, above)
             if p.body_reflectivity > 0.0 {
                 for bn in near.iter() {
-                    let (b, c, a) = (bn.index, bn.centre, bn.radius);
-                    if b == si {
+                    if bn.index == si || (PRUNE && (bn.centre - s).norm2() >= bn.refl_thr2) {
                         continue;
                     }
-                    // l_eq >= 2 d_s d_r / a: too weak unless d_s d_r <= range rho a / 2
-                    let d_r_surface = bn.dist - a;
-                    if d_r_surface > sqrt_k && d_r_surface * ((c - s).norm() - a) > k_body {
-                        continue;
-                    }
-                    let Some((q, cos_i)) = disc_specular_point(s, r, c, a) else { continue };
-                    let d_s = (s - q).norm();
-                    let d_r = (r - q).norm();
-                    let l_eq = convex_equivalent_path(d_s, d_r, a, cos_i);
-                    if l_eq / p.body_reflectivity > range {
-                        continue;
-                    }
-                    if wall_blocks(s, q, None, None)
-                        || wall_blocks(q, r, None, None)
-                        || body_blocks(s, q, [me, si, b])
-                        || body_blocks(q, r, [me, si, b])
-                    {
-                        continue;
-                    }
-                    let est = self.noisy_range(l_eq / p.body_reflectivity, rng);
-                    out.push(self.detect(pose, q, est, d_s + d_r, sid, Provenance::Body(b as RobotId), rng));
+                    self.body_reflection(
+                        pose,
+                        sn,
+                        bn,
+                        me,
+                        &body_blocks,
+                        &body_blocks_to_r,
+                        &wall_blocks,
+                        rng,
+                        out,
+                    );
                 }
             }
         }
@@ -436,6 +598,43 @@ impl RabMedium {
         if p.max_messages > 0 && out.len() > p.max_messages {
             out.truncate(p.max_messages);
         }
+    }
+
+    /// The reflection of sender `sn`'s message off body `bn` toward the receiver, if
+    /// strong enough and unobstructed.
+    #[allow(clippy::too_many_arguments)]
+    fn body_reflection<R: Rng + ?Sized>(
+        &self,
+        pose: &Pose,
+        sn: &Neighbour,
+        bn: &Neighbour,
+        me: usize,
+        body_blocks: &impl Fn(Vec2, Vec2, [usize; 3]) -> bool,
+        body_blocks_to_r: &impl Fn(Vec2, f64, [usize; 3]) -> bool,
+        wall_blocks: &impl Fn(Vec2, Vec2, Option<u32>, Option<u32>) -> bool,
+        rng: &mut R,
+        out: &mut Vec<Detection>,
+    ) {
+        let p = &self.params;
+        let r = pose.position();
+        let (si, s) = (sn.index, sn.centre);
+        let (b, c, a) = (bn.index, bn.centre, bn.radius);
+        let Some((q, cos_i)) = disc_specular_point(s, r, c, a) else { return };
+        let d_s = (s - q).norm();
+        let d_r = (r - q).norm();
+        let l_eq = convex_equivalent_path(d_s, d_r, a, cos_i);
+        if l_eq / p.body_reflectivity > p.range_m {
+            return;
+        }
+        if wall_blocks(s, q, None, None)
+            || wall_blocks(q, r, None, None)
+            || body_blocks(s, q, [me, si, b])
+            || body_blocks_to_r(q, d_r, [me, si, b])
+        {
+            return;
+        }
+        let est = self.noisy_range(l_eq / p.body_reflectivity, rng);
+        out.push(self.detect(pose, q, est, d_s + d_r, si as RobotId, Provenance::Body(b as RobotId), rng));
     }
 }
 
@@ -531,6 +730,52 @@ mod tests {
             (q - Vec2::new(0.0, 0.1)).norm() < 1e-9
                 && (cos_i - 0.9f64.hypot(0.0) / 0.9f64.hypot(1.0)).abs() < 0.01
         );
+    }
+
+    #[test]
+    fn pseudo_angle_is_monotone_in_the_angle() {
+        let mut last = -1.0;
+        for k in 0..3600 {
+            let a = k as f64 * std::f64::consts::TAU / 3600.0;
+            let pa = pseudo_angle(Vec2::new(a.cos(), a.sin()));
+            assert!(pa > last && (0.0..4.0).contains(&pa), "{a}: {pa} after {last}");
+            last = pa;
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+        /// The pruned reception gives exactly the exhaustive one's detections, noise
+        /// and delivery order included (pruning only skips paths that yield nothing,
+        /// so the random draws happen in the same order).
+        #[test]
+        fn pruning_changes_nothing(
+            robots in proptest::collection::vec((0.05f64..1.45, 0.05f64..1.45, -3.2f64..3.2), 2..40),
+            wall in (0.0f64..1.5, 0.0f64..1.5, 0.0f64..1.5, 0.0f64..1.5),
+            radius in 0.02f64..0.09,
+            seed in 0u64..1000,
+        ) {
+            let poses: Vec<Pose> = robots.iter().map(|&(x, y, t)| Pose::new(x, y, t)).collect();
+            let walls = Walls::new(&[
+                WallSpec {
+                    points: vec![Vec2::new(0.0, 0.0), Vec2::new(1.5, 0.0), Vec2::new(1.5, 1.5), Vec2::new(0.0, 1.5)],
+                    closed: true,
+                },
+                WallSpec { points: vec![Vec2::new(wall.0, wall.1), Vec2::new(wall.2, wall.3)], closed: false },
+            ]);
+            let mut bodies = Bodies::new();
+            bodies.rebuild(poses.iter().map(|p| p.position()), &vec![radius; poses.len()]);
+            let m = RabMedium::new(RabParams { loss_probability: 0.0, ..Default::default() });
+            let (mut fast, mut slow) = (Vec::new(), Vec::new());
+            let mut scratch = RabScratch::default();
+            for me in 0..poses.len() {
+                let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                m.receive_impl::<true, _>(me, &poses, &walls, &bodies, &mut rng, &mut fast, &mut scratch);
+                let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                m.receive_impl::<false, _>(me, &poses, &walls, &bodies, &mut rng, &mut slow, &mut scratch);
+                proptest::prop_assert_eq!(&fast, &slow, "receiver {}", me);
+            }
+        }
     }
 
     #[test]
