@@ -207,9 +207,9 @@ impl RabScratch {
             }
         }
         let mut acc = 0;
-        for b in 0..BINS {
-            self.bin_start[b] = acc;
-            acc += count[b];
+        for (start, &c) in self.bin_start.iter_mut().zip(&count) {
+            *start = acc;
+            acc += c;
         }
         self.bin_start[BINS] = acc;
         self.bin_items.clear();
