@@ -95,15 +95,21 @@ pub fn peak_rss_bytes() -> u64 {
 }
 
 /// Runs the workload and returns the JSON line's object: robots, steps, wall_s,
-/// rtf, robot_steps_per_s, peak_rss_bytes, threads, rab.
+/// rtf, robot_steps_per_s, ns_per_robot_step, peak_rss_bytes, threads, rab, contacts and
+/// messages_per_robot_step (range & bearing detections a robot receives per step, 0
+/// without `rab`).
 pub fn swarm(n: usize, sim_seconds: f64, threads: usize, rab: bool) -> Result<Value, SimError> {
     let start = Instant::now();
     let spec = world(n, rab, 1);
     let mut sim = Simulation::new(&spec, controllers(n))?;
     sim.set_threads(threads);
     let steps = (sim_seconds / DT_S).round().max(1.0) as u64;
+    let mut received = 0u64;
     for _ in 0..steps {
         sim.step();
+        if rab {
+            received += (0..n).map(|i| sim.detections(i).len() as u64).sum::<u64>();
+        }
     }
     let wall_s = start.elapsed().as_secs_f64();
     let contacts: u64 = sim.states().iter().map(|s| s.contacts).sum();
@@ -119,6 +125,7 @@ pub fn swarm(n: usize, sim_seconds: f64, threads: usize, rab: bool) -> Result<Va
         "ns_per_robot_step": wall_s * 1e9 / (n as u64 * steps) as f64,
         "peak_rss_bytes": peak_rss_bytes(),
         "contacts": contacts,
+        "messages_per_robot_step": received as f64 / (n as u64 * steps) as f64,
     }))
 }
 

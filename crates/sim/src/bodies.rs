@@ -16,6 +16,23 @@ pub struct Bodies {
     /// Centre and radius of each body in the grid's item order, so that a query
     /// reads the discs of a row of cells from contiguous memory.
     by_cell: Vec<(Vec2, f64)>,
+    /// Radius of the close-pair index (0 when not built since the last rebuild), m.
+    close_m: f64,
+    /// Per body (by index), the slots of the bodies whose centres lie within
+    /// `close_m` of its centre.
+    close: Vec<CloseList>,
+}
+
+/// Most close neighbours a body's list holds; a body with more is marked as
+/// overflowing and users fall back to a full search.
+const CLOSE_CAP: usize = 14;
+
+/// A body's close neighbours, as slots (positions in the grid's item order).
+#[derive(Debug, Clone, Copy, Default)]
+struct CloseList {
+    len: u8,
+    overflow: bool,
+    slots: [u32; CLOSE_CAP],
 }
 
 impl Bodies {
@@ -27,6 +44,8 @@ impl Bodies {
             max_radius: 0.0,
             grid: Grid::new(GridShape::covering(Vec2::default(), Vec2::default(), BODY_CELL_M, 1)),
             by_cell: Vec::new(),
+            close_m: 0.0,
+            close: Vec::new(),
         }
     }
 
@@ -64,6 +83,59 @@ impl Bodies {
         self.by_cell.clear();
         let (pos, radius) = (&self.pos, &self.radius);
         self.by_cell.extend(self.grid.items().iter().map(|&j| (pos[j as usize], radius[j as usize])));
+        self.close_m = 0.0;
+    }
+
+    /// Builds, for every body, the list of other bodies whose centres lie within
+    /// `within_m` of its centre (see [`Self::close_to`]). Valid until the next rebuild.
+    pub fn index_close(&mut self, within_m: f64) {
+        let n = self.pos.len();
+        let mut close = std::mem::take(&mut self.close);
+        close.clear();
+        close.resize(n, CloseList::default());
+        let h = Vec2::new(within_m, within_m);
+        let w2 = within_m * within_m;
+        let items = self.grid.items();
+        for (i, list) in close.iter_mut().enumerate() {
+            let p = self.pos[i];
+            // centres only: the box is not widened by the radius
+            self.grid.point_spans(p - h, p + h, |s, e| {
+                for slot in s..e {
+                    if items[slot] as usize == i || (self.by_cell[slot].0 - p).norm2() > w2 {
+                        continue;
+                    }
+                    if (list.len as usize) < CLOSE_CAP {
+                        list.slots[list.len as usize] = slot as u32;
+                        list.len += 1;
+                    } else {
+                        list.overflow = true;
+                    }
+                }
+            });
+        }
+        self.close = close;
+        self.close_m = within_m;
+    }
+
+    /// The slots (see [`Self::slot`]) of every other body whose centre lies within
+    /// the radius of the last [`Self::index_close`] of body `i`'s centre, in slot
+    /// order; `None` if the index is not built for at least `within_m` or the body
+    /// has too many close neighbours to list.
+    #[inline]
+    pub fn close_to(&self, i: usize, within_m: f64) -> Option<&[u32]> {
+        if self.close_m < within_m {
+            return None;
+        }
+        let l = &self.close[i];
+        if l.overflow { None } else { Some(&l.slots[..l.len as usize]) }
+    }
+
+    /// The body at a slot (a position in the grid's item order, as
+    /// [`Self::near_discs`] reports it): index, centre, radius.
+    #[inline]
+    pub fn slot(&self, slot: u32) -> (u32, Vec2, f64) {
+        let (c, r) = self.by_cell[slot as usize];
+        (self.grid.items()[slot as usize], c, r)
     }
 
     /// Number of bodies.
@@ -102,14 +174,15 @@ impl Bodies {
     }
 
     /// [`Self::near`], also passing each body's centre and radius (m) at the last
-    /// rebuild: `f(i, centre, radius)`.
+    /// rebuild and its slot: `f(i, centre, radius, slot)`. Slots increase along a
+    /// query, so any two queries report common bodies in the same order.
     #[inline]
-    pub fn near_discs(&self, lo: Vec2, hi: Vec2, mut f: impl FnMut(u32, Vec2, f64)) {
+    pub fn near_discs(&self, lo: Vec2, hi: Vec2, mut f: impl FnMut(u32, Vec2, f64, u32)) {
         let r = Vec2::new(self.max_radius, self.max_radius);
         let items = self.grid.items();
         self.grid.point_spans(lo - r, hi + r, |s, e| {
-            for (&j, &(c, rad)) in items[s..e].iter().zip(&self.by_cell[s..e]) {
-                f(j, c, rad);
+            for (k, (&j, &(c, rad))) in items[s..e].iter().zip(&self.by_cell[s..e]).enumerate() {
+                f(j, c, rad, (s + k) as u32);
             }
         });
     }

@@ -157,7 +157,7 @@ impl IrScratch {
         let c = pose.position();
         let h = Vec2::new(reach, reach);
         walls.near(c - h, c + h, |_, s| self.segments.push(*s));
-        bodies.near_discs(c - h, c + h, |j, centre, rad| {
+        bodies.near_discs(c - h, c + h, |j, centre, rad, _| {
             if j as usize != me {
                 self.discs.push((centre, rad));
             }

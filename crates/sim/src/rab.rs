@@ -80,6 +80,22 @@ struct Neighbour {
     /// the receiver through a reflection off it: such a copy would be too weak (the
     /// bound is derived in [`RabMedium::receive_with`]).
     refl_thr2: f64,
+    /// The body's slot in [`Bodies`] (see [`Bodies::near_discs`]).
+    slot: u32,
+}
+
+/// The squared reflection threshold of a body of radius `rad` whose centre is
+/// `dist` from the receiver (see [`RabMedium::receive_with`]); `k_refl` is
+/// `range rho_body / 2`.
+#[inline]
+fn refl_thr2(k_refl: f64, rad: f64, dist: f64) -> f64 {
+    let surface = dist - rad;
+    if surface > 0.0 {
+        let t = k_refl * rad / surface + rad;
+        t * t
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// Directions seen from the receiver are cut into this many bins of equal
@@ -87,20 +103,18 @@ struct Neighbour {
 const BINS: usize = 32;
 
 /// A monotone stand-in for the angle of `v` (the "diamond angle"): 0 along +x,
-/// 1 along +y, 2 along -x, 3 along -y, in [0, 4). One division, no trigonometry.
+/// 1 along +y, 2 along -x, 3 along -y, in [0, 4] (4 only by rounding just below +x).
+/// One division, no trigonometry.
 #[inline]
 fn pseudo_angle(v: Vec2) -> f64 {
     let s = v.x.abs() + v.y.abs();
     if s == 0.0 {
         return 0.0;
     }
-    if v.y >= 0.0 {
-        if v.x >= 0.0 { v.y / s } else { 1.0 - v.x / s }
-    } else if v.x < 0.0 {
-        2.0 - v.y / s
-    } else {
-        3.0 + v.x / s
-    }
+    // t = sin-like in [-1, 1]: the four cases of the quadrants fold into selects
+    let t = v.y / s;
+    let right = if v.y < 0.0 { 4.0 + t } else { t };
+    if v.x >= 0.0 { right } else { 2.0 - t }
 }
 
 /// The direction bin of `v`.
@@ -157,7 +171,7 @@ impl RabScratch {
         self.segments.clear();
         self.close.clear();
         let h = Vec2::new(range, range);
-        bodies.near_discs(r - h, r + h, |j, c, rad| {
+        bodies.near_discs(r - h, r + h, |j, c, rad, slot| {
             let j = j as usize;
             if j == me {
                 return;
@@ -168,16 +182,8 @@ impl RabScratch {
                 return;
             }
             let dist = v.norm();
-            {
-                let surface = dist - rad;
-                let refl_thr2 = if surface > 0.0 {
-                    let t = k_refl * rad / surface + rad;
-                    t * t
-                } else {
-                    f64::INFINITY
-                };
-                self.bodies.push(Neighbour { index: j, centre: c, radius: rad, dist, refl_thr2 });
-            }
+            let refl_thr2 = refl_thr2(k_refl, rad, dist);
+            self.bodies.push(Neighbour { index: j, centre: c, radius: rad, dist, refl_thr2, slot });
         });
         walls.near(r - h, r + h, |k, seg| {
             if seg.distance(r) <= range {
@@ -235,7 +241,12 @@ impl RabScratch {
 /// Bodies whose reflection threshold is above this (squared, m^2) are the receiver's
 /// "close" bodies and are checked against every sender; the others are checked only
 /// against the senders near them.
-const CLOSE_THR2: f64 = 0.15 * 0.15;
+const CLOSE_THR2: f64 = CLOSE_M * CLOSE_M;
+
+/// Radius of the close-pair index ([`Bodies::index_close`]) the medium uses, m: a
+/// body that is not one of the receiver's close bodies reflects only senders within
+/// this distance of its centre.
+pub const CLOSE_M: f64 = 0.15;
 
 /// Calls `f` for every bin from `span.0` to `span.1` counter-clockwise.
 #[inline]
@@ -245,6 +256,34 @@ fn for_bins(span: (u8, u8), mut f: impl FnMut(usize)) {
         (lo..=hi).for_each(&mut f);
     } else {
         (lo..BINS).chain(0..=hi).for_each(&mut f);
+    }
+}
+
+/// The receiver's frame: its position and the rotation `robot_from_world`, computed
+/// once per reception rather than per detection.
+struct RxFrame {
+    at: Vec2,
+    /// `(sin, cos)` of minus the heading.
+    sin_cos: (f64, f64),
+}
+
+impl RxFrame {
+    fn new(pose: &Pose) -> Self {
+        RxFrame { at: pose.position(), sin_cos: (-pose.theta).sin_cos() }
+    }
+
+    #[inline]
+    fn position(&self) -> Vec2 {
+        self.at
+    }
+
+    /// Bearing of a world point in the robot's frame, rad in (-pi, pi]; the same
+    /// arithmetic as [`Pose::bearing_to`].
+    #[inline]
+    fn bearing_to(&self, p_world: Vec2) -> f64 {
+        let v = p_world - self.at;
+        let (s, c) = self.sin_cos;
+        Vec2::new(c * v.x - s * v.y, s * v.x + c * v.y).angle()
     }
 }
 
@@ -341,7 +380,7 @@ impl RabMedium {
     #[allow(clippy::too_many_arguments)]
     fn detect<R: Rng + ?Sized>(
         &self,
-        pose: &Pose,
+        pose: &RxFrame,
         apparent: Vec2,
         range_est: f64,
         path_m: f64,
@@ -418,7 +457,7 @@ impl RabMedium {
         if !p.enabled {
             return;
         }
-        let pose = &poses[me];
+        let pose = &RxFrame::new(&poses[me]);
         let r = pose.position();
         let me_id = me as RobotId;
         let own_sigma = p.own_range_sigma;
@@ -567,21 +606,52 @@ impl RabMedium {
             }
             // body reflections: only bodies that pass the bound (pruning, above)
             if p.body_reflectivity > 0.0 {
-                for bn in near.iter() {
-                    if bn.index == si || (PRUNE && (bn.centre - s).norm2() >= bn.refl_thr2) {
-                        continue;
+                let mut reflect = |bn: &Neighbour| {
+                    if bn.index != si && (!PRUNE || (bn.centre - s).norm2() < bn.refl_thr2) {
+                        self.body_reflection(
+                            pose,
+                            sn,
+                            bn,
+                            me,
+                            &body_blocks,
+                            &body_blocks_to_r,
+                            &wall_blocks,
+                            rng,
+                            out,
+                        );
                     }
-                    self.body_reflection(
-                        pose,
-                        sn,
-                        bn,
-                        me,
-                        &body_blocks,
-                        &body_blocks_to_r,
-                        &wall_blocks,
-                        rng,
-                        out,
-                    );
+                };
+                match bodies.close_to(si, CLOSE_M) {
+                    Some(list) if PRUNE => {
+                        // the receiver's close bodies, merged in slot order with the
+                        // other bodies near the sender (the order of `near`)
+                        let mut a = scratch.close.iter().map(|&k| &near[k as usize]).peekable();
+                        for &slot in list {
+                            let (j, c, rad) = bodies.slot(slot);
+                            let j = j as usize;
+                            if j == me {
+                                continue;
+                            }
+                            let v = c - r;
+                            let reach = range + rad;
+                            if v.norm2() > reach * reach {
+                                continue; // not a neighbour of the receiver
+                            }
+                            let dist = v.norm();
+                            let thr2 = refl_thr2(k_refl, rad, dist);
+                            if thr2 > CLOSE_THR2 {
+                                continue; // a close body: taken from `a`
+                            }
+                            while let Some(bn) = a.next_if(|bn| bn.slot < slot) {
+                                reflect(bn);
+                            }
+                            let bn =
+                                Neighbour { index: j, centre: c, radius: rad, dist, refl_thr2: thr2, slot };
+                            reflect(&bn);
+                        }
+                        a.for_each(reflect);
+                    }
+                    _ => near.iter().for_each(reflect),
                 }
             }
         }
@@ -605,7 +675,7 @@ impl RabMedium {
     #[allow(clippy::too_many_arguments)]
     fn body_reflection<R: Rng + ?Sized>(
         &self,
-        pose: &Pose,
+        pose: &RxFrame,
         sn: &Neighbour,
         bn: &Neighbour,
         me: usize,
@@ -765,6 +835,9 @@ mod tests {
             ]);
             let mut bodies = Bodies::new();
             bodies.rebuild(poses.iter().map(|p| p.position()), &vec![radius; poses.len()]);
+            if seed % 2 == 0 {
+                bodies.index_close(CLOSE_M); // the other half runs without the index
+            }
             let m = RabMedium::new(RabParams { loss_probability: 0.0, ..Default::default() });
             let (mut fast, mut slow) = (Vec::new(), Vec::new());
             let mut scratch = RabScratch::default();

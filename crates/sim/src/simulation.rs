@@ -414,6 +414,10 @@ impl Simulation {
     fn step_inner(&mut self) {
         let dt = self.dt_s;
         self.bodies.rebuild(self.poses.iter().map(|p| p.position()), &self.radii);
+        let rp = self.rab.params();
+        if rp.enabled && rp.reflections && rp.body_reflectivity > 0.0 {
+            self.bodies.index_close(crate::rab::CLOSE_M);
+        }
         // 1. sense and decide, from the state at the start of the step
         let ctx = SenseCtx {
             ir: &self.ir,
