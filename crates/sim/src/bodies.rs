@@ -100,8 +100,8 @@ impl Bodies {
             let p = self.pos[i];
             // centres only: the box is not widened by the radius
             self.grid.point_spans(p - h, p + h, |s, e| {
-                for slot in s..e {
-                    if items[slot] as usize == i || (self.by_cell[slot].0 - p).norm2() > w2 {
+                for (slot, (&j, &(c, _))) in (s..e).zip(items[s..e].iter().zip(&self.by_cell[s..e])) {
+                    if j as usize == i || (c - p).norm2() > w2 {
                         continue;
                     }
                     if (list.len as usize) < CLOSE_CAP {
