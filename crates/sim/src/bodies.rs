@@ -79,7 +79,7 @@ impl Bodies {
         }
         // bodies are indexed by their centres (one cell each, no de-duplication
         // needed); queries widen their box by the largest radius instead
-        self.grid.rebuild(self.pos.iter().map(|&p| (p, p)));
+        self.grid.rebuild_points(self.pos.iter().copied());
         self.by_cell.clear();
         let (pos, radius) = (&self.pos, &self.radius);
         self.by_cell.extend(self.grid.items().iter().map(|&j| (pos[j as usize], radius[j as usize])));

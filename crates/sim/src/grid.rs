@@ -29,6 +29,8 @@ pub struct GridShape {
     pub nx: u32,
     /// Rows.
     pub ny: u32,
+    /// `1 / cell_m`, 1/m: cells are found by multiplying, not dividing.
+    pub inv_cell: f64,
 }
 
 impl GridShape {
@@ -42,7 +44,7 @@ impl GridShape {
             let nx = (w / cell).floor() as u64 + 1;
             let ny = (h / cell).floor() as u64 + 1;
             if (nx * ny) as usize <= max_cells.max(1) {
-                return GridShape { origin: lo, cell_m: cell, nx: nx as u32, ny: ny as u32 };
+                return GridShape { origin: lo, cell_m: cell, nx: nx as u32, ny: ny as u32, inv_cell: 1.0 / cell };
             }
             cell *= 1.5;
         }
@@ -59,16 +61,18 @@ impl GridShape {
     }
 
     // `as` truncates toward zero, which is floor for the positive values kept here
-    // (a libm floor call was 8% of a swarm step on baseline x86-64).
+    // (a libm floor call was 8% of a swarm step on baseline x86-64). Both are
+    // monotone in the coordinate, so a point inside a box is in a cell of the box's
+    // range whatever the rounding.
     #[inline]
     fn col(&self, x: f64) -> u32 {
-        let c = (x - self.origin.x) / self.cell_m;
+        let c = (x - self.origin.x) * self.inv_cell;
         if c <= 0.0 { 0 } else { (c as u32).min(self.nx - 1) }
     }
 
     #[inline]
     fn row(&self, y: f64) -> u32 {
-        let c = (y - self.origin.y) / self.cell_m;
+        let c = (y - self.origin.y) * self.inv_cell;
         if c <= 0.0 { 0 } else { (c as u32).min(self.ny - 1) }
     }
 
@@ -148,6 +152,31 @@ impl Grid {
                     self.counts[cell] += 1;
                 }
             }
+        }
+    }
+
+    /// [`Self::rebuild`] for items that are points (each in one cell), in index order.
+    pub fn rebuild_points(&mut self, points: impl Iterator<Item = Vec2> + Clone) {
+        let shape = self.shape;
+        self.ranges.clear();
+        self.counts.iter_mut().for_each(|c| *c = 0);
+        for p in points {
+            let (x, y) = (shape.col(p.x), shape.row(p.y));
+            self.counts[(y * shape.nx + x) as usize] += 1;
+            self.ranges.push(CellRange { x0: x, y0: y, x1: x, y1: y });
+        }
+        let mut acc = 0u32;
+        for (start, c) in self.starts.iter_mut().zip(self.counts.iter_mut()) {
+            *start = acc;
+            acc += *c;
+            *c = *start; // now the cell's fill cursor
+        }
+        self.starts[shape.len()] = acc;
+        self.items.resize(acc as usize, 0);
+        for (idx, r) in self.ranges.iter().enumerate() {
+            let cell = (r.y0 * shape.nx + r.x0) as usize;
+            self.items[self.counts[cell] as usize] = idx as u32;
+            self.counts[cell] += 1;
         }
     }
 
@@ -247,7 +276,13 @@ mod tests {
             g.point_spans(lo, hi, |s, e| via_spans.extend_from_slice(&g.items()[s..e]));
             let mut via_query = Vec::new();
             g.query(lo, hi, |i| via_query.push(i));
-            prop_assert_eq!(via_spans, via_query);
+            prop_assert_eq!(&via_spans, &via_query);
+            let mut gp = Grid::new(shape);
+            gp.rebuild_points(pts.iter().copied());
+            prop_assert_eq!(gp.items(), g.items());
+            let mut via_points = Vec::new();
+            gp.point_spans(lo, hi, |s, e| via_points.extend_from_slice(&gp.items()[s..e]));
+            prop_assert_eq!(via_points, via_query);
         }
     }
 }
