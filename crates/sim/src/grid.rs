@@ -44,7 +44,13 @@ impl GridShape {
             let nx = (w / cell).floor() as u64 + 1;
             let ny = (h / cell).floor() as u64 + 1;
             if (nx * ny) as usize <= max_cells.max(1) {
-                return GridShape { origin: lo, cell_m: cell, nx: nx as u32, ny: ny as u32, inv_cell: 1.0 / cell };
+                return GridShape {
+                    origin: lo,
+                    cell_m: cell,
+                    nx: nx as u32,
+                    ny: ny as u32,
+                    inv_cell: 1.0 / cell,
+                };
             }
             cell *= 1.5;
         }

@@ -145,8 +145,11 @@ pub struct Simulation {
     pool: PoolRef,
     /// Per-step buffers, kept to avoid allocating in the loop.
     moves: Vec<Move>,
-    conflict: Vec<bool>,
-    scratch_f64: Vec<f64>,
+    /// Per robot, whether its planned move conflicts, and its clearance after the
+    /// step as planned.
+    conflict: Vec<(bool, f64)>,
+    /// Robots whose clearance must be recomputed after the conflicting moves.
+    dirty: Vec<bool>,
 }
 
 /// A planned move of one robot in one step.
@@ -173,17 +176,10 @@ type PoolRef = Option<()>;
 /// shared state only and writes its own item).
 fn par_each<T: Send>(pool: &PoolRef, threads: usize, items: &mut [T], f: &(dyn Fn(usize, &mut T) + Sync)) {
     #[cfg(feature = "parallel")]
-    if let Some(pool) = pool {
+    if pool.is_some() {
+        use rayon::prelude::*;
         let per = items.len().div_ceil(CHUNKS_PER_THREAD * threads.max(1)).max(1);
-        pool.scope(|scope| {
-            for (b, block) in items.chunks_mut(per).enumerate() {
-                scope.spawn(move |_| {
-                    for (k, it) in block.iter_mut().enumerate() {
-                        f(b * per + k, it);
-                    }
-                });
-            }
-        });
+        items.par_iter_mut().enumerate().with_min_len(per).for_each(|(i, it)| f(i, it));
         return;
     }
     let _ = (pool, threads);
@@ -202,19 +198,15 @@ fn par_zip3<A: Send, B: Send, C: Send>(
     f: &(dyn Fn(usize, &mut A, &mut B, &mut C) + Sync),
 ) {
     #[cfg(feature = "parallel")]
-    if let Some(pool) = pool {
+    if pool.is_some() {
+        use rayon::prelude::*;
         let per = a.len().div_ceil(CHUNKS_PER_THREAD * threads.max(1)).max(1);
-        pool.scope(|scope| {
-            for (blk, ((ba, bb), bc)) in
-                a.chunks_mut(per).zip(b.chunks_mut(per)).zip(c.chunks_mut(per)).enumerate()
-            {
-                scope.spawn(move |_| {
-                    for (k, ((x, y), z)) in ba.iter_mut().zip(bb.iter_mut()).zip(bc.iter_mut()).enumerate() {
-                        f(blk * per + k, x, y, z);
-                    }
-                });
-            }
-        });
+        a.par_iter_mut()
+            .zip(b.par_iter_mut())
+            .zip(c.par_iter_mut())
+            .enumerate()
+            .with_min_len(per)
+            .for_each(|(i, ((x, y), z))| f(i, x, y, z));
         return;
     }
     let _ = (pool, threads);
@@ -337,7 +329,7 @@ impl Simulation {
             pool: None,
             moves: Vec::new(),
             conflict: Vec::new(),
-            scratch_f64: Vec::new(),
+            dirty: Vec::new(),
         };
         for i in 0..sim.robots.len() {
             sim.states[i].clearance_m = sim.view().clearance(i);
@@ -437,7 +429,7 @@ impl Simulation {
         let mut moves = std::mem::take(&mut self.moves);
         let mut conflict = std::mem::take(&mut self.conflict);
         moves.resize(n, Move::default());
-        conflict.resize(n, false);
+        conflict.resize(n, (false, 0.0));
         {
             // built field by field (not `self.view()`): agents and states are borrowed
             // mutably beside it
@@ -463,33 +455,49 @@ impl Simulation {
             );
             let planned = &moves;
             // a move stopped by another robot's start-of-step position is re-planned too:
-            // that robot may have moved away
+            // that robot may have moved away. In the same pass, each robot's clearance
+            // as if every move went as planned: final for all but the robots near a
+            // conflicting one (3. below)
             par_each(pool, self.threads, &mut conflict, &|i, c| {
-                *c = matches!(planned[i].blocked, Some(Contact::Robot(_))) || this.conflicts(i, planned)
+                let conflicts =
+                    matches!(planned[i].blocked, Some(Contact::Robot(_))) || this.conflicts(i, planned);
+                *c = (conflicts, this.clearance_with(i, |j| planned[j].to.position()));
             });
         }
-        for (i, (m, &c)) in moves.iter().zip(&conflict).enumerate() {
+        for (i, (m, &(c, _))) in moves.iter().zip(&conflict).enumerate() {
             if !c {
                 self.apply_move(i, m);
             }
         }
-        for (i, &c) in conflict.iter().enumerate() {
+        for (i, &(c, _)) in conflict.iter().enumerate() {
             if c {
                 let m = self.view().plan_move(i, self.states[i].decision.wheels, dt);
                 self.apply_move(i, &m);
             }
         }
-        self.moves = moves;
-        self.conflict = conflict;
-        // 3. contacts and clearances, after everyone moved
-        let mut clear = std::mem::take(&mut self.scratch_f64);
-        clear.resize(n, 0.0);
+        // 3. contacts and clearances, after everyone moved: a clearance computed from
+        // the planned moves is recomputed if its query could see a robot whose move
+        // was re-planned (a query reads the bodies whose start-of-step centres lie
+        // within its box, widened by the largest radius)
+        let mut dirty = std::mem::take(&mut self.dirty);
+        dirty.clear();
+        dirty.resize(n, false);
+        let reach = CLEARANCE_HORIZON_M + 2.0 * self.bodies.max_radius() + 2.0 * self.max_step_m;
+        let h = Vec2::new(reach, reach);
+        for (i, &(c, _)) in conflict.iter().enumerate() {
+            if c {
+                dirty[i] = true;
+                let from = moves[i].from;
+                self.bodies.near(from - h, from + h, |k| dirty[k as usize] = true);
+            }
+        }
         {
             let this = self.view();
-            let this = &this;
-            par_each(pool, self.threads, &mut clear, &|i, c| *c = this.clearance(i));
+            for (k, _) in dirty.iter().enumerate().filter(|(_, d)| **d) {
+                conflict[k].1 = this.clearance(k);
+            }
         }
-        for (st, &c) in self.states.iter_mut().zip(&clear) {
+        for (st, &(_, c)) in self.states.iter_mut().zip(&conflict) {
             st.clearance_m = c;
             let touching = st.blocked_by.is_some() || c < CONTACT_TOLERANCE_M;
             if touching && !st.touching {
@@ -497,7 +505,9 @@ impl Simulation {
             }
             st.touching = touching;
         }
-        self.scratch_f64 = clear;
+        self.moves = moves;
+        self.conflict = conflict;
+        self.dirty = dirty;
         self.steps += 1;
     }
 
@@ -644,7 +654,14 @@ impl WorldView<'_> {
 
     /// Rim-to-nearest-surface distance of robot `i`, m (capped).
     fn clearance(&self, i: usize) -> f64 {
-        let p = self.poses[i].position();
+        self.clearance_with(i, |j| self.poses[j].position())
+    }
+
+    /// [`Self::clearance`] with the robots at `at(j)` (each within the largest move
+    /// of its start-of-step position).
+    #[inline]
+    fn clearance_with(&self, i: usize, at: impl Fn(usize) -> Vec2) -> f64 {
+        let p = at(i);
         let rad = self.radii[i];
         let h = CLEARANCE_HORIZON_M + rad;
         let mut best = self.walls.clearance(p, h) - rad;
@@ -652,7 +669,7 @@ impl WorldView<'_> {
         self.bodies.near(p - Vec2::new(s, s), p + Vec2::new(s, s), |j| {
             let j = j as usize;
             if j != i {
-                let d = (self.poses[j].position() - p).norm() - rad - self.radii[j];
+                let d = (at(j) - p).norm() - rad - self.radii[j];
                 best = best.min(d);
             }
         });
