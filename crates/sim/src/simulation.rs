@@ -176,10 +176,17 @@ type PoolRef = Option<()>;
 /// shared state only and writes its own item).
 fn par_each<T: Send>(pool: &PoolRef, threads: usize, items: &mut [T], f: &(dyn Fn(usize, &mut T) + Sync)) {
     #[cfg(feature = "parallel")]
-    if pool.is_some() {
-        use rayon::prelude::*;
+    if let Some(pool) = pool {
         let per = items.len().div_ceil(CHUNKS_PER_THREAD * threads.max(1)).max(1);
-        items.par_iter_mut().enumerate().with_min_len(per).for_each(|(i, it)| f(i, it));
+        pool.scope(|scope| {
+            for (b, block) in items.chunks_mut(per).enumerate() {
+                scope.spawn(move |_| {
+                    for (k, it) in block.iter_mut().enumerate() {
+                        f(b * per + k, it);
+                    }
+                });
+            }
+        });
         return;
     }
     let _ = (pool, threads);
@@ -198,15 +205,19 @@ fn par_zip3<A: Send, B: Send, C: Send>(
     f: &(dyn Fn(usize, &mut A, &mut B, &mut C) + Sync),
 ) {
     #[cfg(feature = "parallel")]
-    if pool.is_some() {
-        use rayon::prelude::*;
+    if let Some(pool) = pool {
         let per = a.len().div_ceil(CHUNKS_PER_THREAD * threads.max(1)).max(1);
-        a.par_iter_mut()
-            .zip(b.par_iter_mut())
-            .zip(c.par_iter_mut())
-            .enumerate()
-            .with_min_len(per)
-            .for_each(|(i, ((x, y), z))| f(i, x, y, z));
+        pool.scope(|scope| {
+            for (blk, ((ba, bb), bc)) in
+                a.chunks_mut(per).zip(b.chunks_mut(per)).zip(c.chunks_mut(per)).enumerate()
+            {
+                scope.spawn(move |_| {
+                    for (k, ((x, y), z)) in ba.iter_mut().zip(bb.iter_mut()).zip(bc.iter_mut()).enumerate() {
+                        f(blk * per + k, x, y, z);
+                    }
+                });
+            }
+        });
         return;
     }
     let _ = (pool, threads);
