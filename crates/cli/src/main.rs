@@ -162,7 +162,8 @@ enum Report {
     },
 }
 
-/// Runs this executable's `bench swarm` for one case and times the whole process.
+/// Runs this executable's `bench swarm` for one case (as `case.processes` identical
+/// processes at once) and times the whole processes, until the last one ends.
 fn measure_swarm(case: &perf::SwarmCase) -> Result<perf::SwarmSample, String> {
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let mut cmd = std::process::Command::new(exe);
@@ -175,17 +176,26 @@ fn measure_swarm(case: &perf::SwarmCase) -> Result<perf::SwarmSample, String> {
     if case.rab {
         cmd.arg("--rab");
     }
+    cmd.stdout(std::process::Stdio::piped()).stderr(std::process::Stdio::piped());
     let start = std::time::Instant::now();
-    let out = cmd.output().map_err(|e| e.to_string())?;
+    let children = (0..case.processes.max(1)).map(|_| cmd.spawn()).collect::<Result<Vec<_>, _>>();
+    let outs = children
+        .map_err(|e| e.to_string())?
+        .into_iter()
+        .map(|c| c.wait_with_output())
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| e.to_string())?;
     let wall_s = start.elapsed().as_secs_f64();
-    if !out.status.success() {
-        return Err(String::from_utf8_lossy(&out.stderr).into_owned());
+    let out = &outs[0];
+    if let Some(failed) = outs.iter().find(|o| !o.status.success()) {
+        return Err(String::from_utf8_lossy(&failed.stderr).into_owned());
     }
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).map_err(|e| e.to_string())?;
     Ok(perf::SwarmSample {
         wall_s,
         steps: v["steps"].as_u64().unwrap_or(0),
         peak_rss_bytes: v["peak_rss_bytes"].as_u64().unwrap_or(0),
+        messages_per_robot_step: v["messages_per_robot_step"].as_f64().unwrap_or(0.0),
     })
 }
 

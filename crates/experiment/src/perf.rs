@@ -21,6 +21,9 @@ pub struct SwarmCase {
     pub threads: usize,
     /// Range & bearing on (every robot emits, reflections on).
     pub rab: bool,
+    /// Identical processes started at once (1 normally; 2 measures what the machine
+    /// gives two independent single-threaded runs, the ceiling of a 2-thread run).
+    pub processes: usize,
 }
 
 /// One whole-process measurement of a swarm case.
@@ -32,6 +35,8 @@ pub struct SwarmSample {
     pub steps: u64,
     /// Peak resident memory of the process, bytes.
     pub peak_rss_bytes: u64,
+    /// Range & bearing detections received per robot-step (0 without R&B).
+    pub messages_per_robot_step: f64,
 }
 
 /// Simulated time of the cost-against-N comparison, s.
@@ -47,16 +52,29 @@ pub const PEERS: [(usize, f64, f64); 4] =
 
 /// Median of `runs` measurements: (wall s, steps, peak RSS).
 fn measure_median(measure: &Measure<'_>, case: &SwarmCase, runs: usize) -> Result<(f64, u64, u64), String> {
+    let (wall, steps, rss, _) = measure_median_full(measure, case, runs)?;
+    Ok((wall, steps, rss))
+}
+
+/// [`measure_median`] plus the messages received per robot-step (the last run's:
+/// the simulation is deterministic).
+fn measure_median_full(
+    measure: &Measure<'_>,
+    case: &SwarmCase,
+    runs: usize,
+) -> Result<(f64, u64, u64, f64), String> {
     let mut walls = Vec::new();
     let mut rss = 0;
     let mut steps = 0;
+    let mut messages = 0.0;
     for _ in 0..runs {
         let s = measure(case)?;
         walls.push(s.wall_s);
         rss = rss.max(s.peak_rss_bytes);
         steps = s.steps;
+        messages = s.messages_per_robot_step;
     }
-    Ok((median(&walls), steps, rss))
+    Ok((median(&walls), steps, rss, messages))
 }
 
 /// Median wall time of the paper-fig5 simulation (world built, all steps, no logs
@@ -126,7 +144,7 @@ pub fn write_performance_report(
     let mut at_1000 = 0.0;
     let mut rss_100k = 0u64;
     for (n, secs) in sizes {
-        let case = SwarmCase { robots: n, sim_seconds: secs, threads: 1, rab: false };
+        let case = SwarmCase { robots: n, sim_seconds: secs, threads: 1, rab: false, processes: 1 };
         let (wall, steps, rss) = measure_median(measure, &case, runs)?;
         let rs = (n as u64 * steps) as f64 / wall;
         let ns = 1e9 / rs;
@@ -167,7 +185,7 @@ pub fn write_performance_report(
     );
     let mut ns_per = Vec::new();
     for n in [100, 1000, 10_000, 100_000] {
-        let case = SwarmCase { robots: n, sim_seconds: FLAT_SECONDS, threads: 1, rab: false };
+        let case = SwarmCase { robots: n, sim_seconds: FLAT_SECONDS, threads: 1, rab: false, processes: 1 };
         let (wall, steps, _) = measure_median(measure, &case, runs.min(3))?;
         let ns = wall * 1e9 / (n as u64 * steps) as f64;
         ns_per.push(ns);
@@ -176,35 +194,51 @@ pub fn write_performance_report(
     let flat =
         ns_per.iter().copied().fold(0.0, f64::max) / ns_per.iter().copied().fold(f64::INFINITY, f64::min);
     let _ = writeln!(md);
-    // threads
-    let _ = writeln!(md, "## Threads\n\n| N | threads | robot-steps/s | speed-up |\n|---|---|---|---|");
+    // threads, against what the machine gives two independent processes
+    let _ = writeln!(
+        md,
+        "## Threads\n\nThe last column is what the machine itself gives: two identical single-threaded \
+         processes started together, their combined robot-steps/s against one alone (the slower of the two \
+         sets the time). No threading of one process can beat it.\n\n\
+         | N | threads | robot-steps/s | speed-up | two processes at once |\n|---|---|---|---|---|"
+    );
     let mut speedups = Vec::new();
+    let mut ceilings = Vec::new();
     for (n, secs) in [(1000, 60.0), (10_000, 20.0)] {
         let mut one = 0.0;
         for t in [1, 2] {
-            let case = SwarmCase { robots: n, sim_seconds: secs, threads: t, rab: false };
+            let case = SwarmCase { robots: n, sim_seconds: secs, threads: t, rab: false, processes: 1 };
             let (wall, steps, _) = measure_median(measure, &case, runs)?;
             let rs = (n as u64 * steps) as f64 / wall;
             if t == 1 {
                 one = rs;
-            }
-            let _ = writeln!(md, "| {n} | {t} | {:.0}k | {:.2}x |", rs / 1e3, rs / one);
-            if t == 2 {
+                let _ = writeln!(md, "| {n} | 1 | {:.0}k | 1.00x | |", rs / 1e3);
+            } else {
+                let pair = SwarmCase { threads: 1, processes: 2, ..case };
+                let (pair_wall, pair_steps, _) = measure_median(measure, &pair, runs)?;
+                let ceiling = (2 * n as u64 * pair_steps) as f64 / pair_wall / one;
+                let _ = writeln!(md, "| {n} | 2 | {:.0}k | {:.2}x | {ceiling:.2}x |", rs / 1e3, rs / one);
                 speedups.push(rs / one);
+                ceilings.push(ceiling);
             }
         }
     }
     // range & bearing
-    let case_ir = SwarmCase { robots: 1000, sim_seconds: 20.0, threads: 1, rab: false };
+    let case_ir = SwarmCase { robots: 1000, sim_seconds: 20.0, threads: 1, rab: false, processes: 1 };
     let case_rab = SwarmCase { rab: true, ..case_ir };
     let (w_ir, st_ir, _) = measure_median(measure, &case_ir, runs)?;
-    let (w_rab, st_rab, _) = measure_median(measure, &case_rab, runs)?;
+    let (w_rab, st_rab, _, messages) = measure_median_full(measure, &case_rab, runs)?;
     let ns_ir = w_ir * 1e9 / (1000 * st_ir) as f64;
     let ns_rab = w_rab * 1e9 / (1000 * st_rab) as f64;
+    let per_message = (ns_rab - ns_ir) / messages.max(1e-9);
     let _ = writeln!(
         md,
         "\n## Range & bearing at scale\n\nN = 1000, every robot emitting each step, reflections off walls and \
-         bodies on: {ns_rab:.0} ns per robot-step against {ns_ir:.0} ns IR only ({:.1}x).\n",
+         bodies on: {ns_rab:.0} ns per robot-step against {ns_ir:.0} ns IR only ({:.1}x). Each robot receives \
+         {messages:.1} messages per step (direct paths and reflections, after losses), so range & bearing \
+         costs {per_message:.0} ns per received message, everything included: the neighbourhood, the line of \
+         sight, the reflections and, per message, an arctangent for the bearing, two Gaussian draws and an \
+         exponential for the noise, and the draws for loss and delivery order.\n",
         ns_rab / ns_ir
     );
     // paper scenario
@@ -230,10 +264,11 @@ pub fn write_performance_report(
         format!("{:.2}M ({:.0}% of the target)", at_1000 / 1e6, at_1000 / 1.5e6 * 100.0),
         at_1000 >= 1.5e6,
     ));
+    let ceiling = ceilings.iter().copied().fold(f64::INFINITY, f64::min);
     md.push_str(&row(
         "2 threads, N >= 1000",
         ">= 1.8x",
-        format!("{sp:.2}x (worst of N = 1000, 10000)"),
+        format!("{sp:.2}x (worst of N = 1000, 10000; two processes at once: {ceiling:.2}x)"),
         sp >= 1.8,
     ));
     md.push_str(&row(
@@ -271,15 +306,21 @@ pub fn write_performance_report(
 /// What the profiles show (perf record on the swarm workload); qualitative, the
 /// numbers are the generated ones above.
 const PROFILE_NOTES: &str = "## Where the time goes\n\n\
-`perf record` on `wallfollow bench swarm --robots 1000` (IR only) puts most of a step in the IR rays \
-(`IrModel::distance_in`, `IrModel::sense`, `IrScratch::gather`: gathering the walls and bodies near a robot \
-once, then 8 rays against them), then the move planning (`WorldView::first_contact`) and the clearance \
-pass, each a few grid queries per robot; the Gaussian noise draws and the controller are small. With \
-range & bearing on, the reception of every neighbour's message within 0.8 m (about 30 at the grid's \
-spacing) dominates: line-of-sight tests against the gathered neighbourhood and the specular points of \
-reflections off nearby bodies (`disc_specular_point`), which grow with the square of the neighbourhood. \
-The serial part of a step is the grid rebuild and the in-order commit of conflicting moves; sensing, move \
-planning, conflict detection and clearances run in parallel.\n\n\
+`perf record` and `valgrind --tool=callgrind` on `wallfollow bench swarm --robots 1000` (IR only) put about \
+half of a step in the IR sensors (`IrScratch::gather` collects the walls and bodies near a robot once, then \
+`IrModel::distance_in` casts 24 rays, 3 per sensor, against them), a fifth in move planning \
+(`WorldView::plan_move`, `first_contact`) and an eighth in the clearances; noise draws and the controller \
+are small. Body queries read one contiguous span of discs per row of grid cells. A step has two parallel \
+phases (sense, decide and plan; then conflicts and clearances) and a short serial part: the grid rebuild, \
+the in-order re-planning of conflicting moves and the clearances near them.\n\n\
+With range & bearing on, each receiver gathers its neighbourhood within 0.8 m once and indexes the bodies by \
+the directions they cover, so a line-of-sight test looks at the one or two bodies in the path's direction, \
+not the whole neighbourhood. A reflection off a body is tried only where it could be strong enough (the \
+bound `d_s d_r < range rho a / 2` in `RabMedium::receive_with`, found through a per-step index of close \
+pairs); a property test checks that the pruned reception equals the exhaustive one, detection for \
+detection. What remains is the gather itself and the work of each received message (the bearing's \
+arctangent, the noise draws). The 2-thread speed-up is bounded by what the machine gives two independent \
+processes (the Threads table).\n\n\
 Reproduce: `wallfollow report performance` (this file); the hot pieces alone: \
 `cargo bench -p wallfollow-sim --bench hot`; the paper scenario: `cargo bench -p wallfollow-experiment --bench paper`; \
 one configuration: `wallfollow bench swarm --robots N --sim-seconds S [--threads T] [--rab]`.\n";

@@ -54,6 +54,8 @@ fn scene(k: usize) -> (WorldSpec, Walls, Bodies) {
     let mut bodies = Bodies::new();
     let radii: Vec<f64> = spec.robots.iter().map(|r| r.body.radius_m).collect();
     bodies.rebuild(spec.robots.iter().map(|r| r.pose.position()), &radii);
+    // as the simulator does each step when bodies reflect range & bearing signals
+    bodies.index_close(wallfollow_sim::rab::CLOSE_M);
     (spec, walls, bodies)
 }
 
