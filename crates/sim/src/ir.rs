@@ -19,7 +19,11 @@ use rand_distr::{Distribution, StandardNormal};
 pub struct IrModel {
     params: IrParams,
     max_range_m: f64,
+    /// Farthest a wall can be from the robot's centre and still be read, m.
     reach_m: f64,
+    /// Farthest a body's rim can be from the robot's centre and still be read, m
+    /// (bodies read `1 / body_reflection` times farther than walls).
+    body_reach_m: f64,
     /// Ray directions per sensor (robot frame): the mounting direction plus the
     /// aperture offsets.
     dirs: Vec<[Vec2; 8]>,
@@ -32,8 +36,12 @@ impl IrModel {
         let offsets: &[f64] =
             if params.ray_offsets_rad.is_empty() { &[0.0] } else { &params.ray_offsets_rad };
         let dirs = offsets.iter().map(|o| params.angles_rad.map(|a| Vec2::from_angle(a + o))).collect();
-        let reach_m = params.positions.iter().map(|p| p.norm()).fold(0.0, f64::max) + max_range_m;
-        IrModel { params, max_range_m, reach_m, dirs }
+        // a small margin so that rounding in rotating the mounting points never makes
+        // the gather drop an obstacle a sensor would read
+        let mount = params.positions.iter().map(|p| p.norm()).fold(0.0, f64::max) + 1e-9;
+        let reach_m = mount + max_range_m;
+        let body_reach_m = mount + max_range_m * params.body_reflection;
+        IrModel { params, max_range_m, reach_m, body_reach_m, dirs }
     }
 
     /// Farthest distance the table distinguishes, m (Webots: 0.07).
@@ -64,13 +72,8 @@ impl IrModel {
     /// own body index (skipped).
     pub fn distance(&self, k: usize, pose: &Pose, me: usize, walls: &Walls, bodies: &Bodies) -> Option<f64> {
         let mut scratch = IrScratch::default();
-        scratch.gather(pose, me, self.reach(), walls, bodies);
+        scratch.gather(pose, me, self.reach_m, self.body_reach_m, walls, bodies);
         self.distance_in(k, pose, &scratch)
-    }
-
-    /// Farthest a ray reaches from the robot's centre, m.
-    fn reach(&self) -> f64 {
-        self.reach_m
     }
 
     fn distance_in(&self, k: usize, pose: &Pose, near: &IrScratch) -> Option<f64> {
@@ -122,10 +125,16 @@ impl IrModel {
         rng: &mut R,
         scratch: &mut IrScratch,
     ) -> [u16; 8] {
-        scratch.gather(pose, me, self.reach(), walls, bodies);
+        scratch.gather(pose, me, self.reach_m, self.body_reach_m, walls, bodies);
+        // nothing within reach (the usual case in a swarm): every sensor reads far
+        let empty = scratch.segments.is_empty() && scratch.discs.is_empty();
         let mut out = [0u16; 8];
         for (k, o) in out.iter_mut().enumerate() {
-            let d = self.distance_in(k, pose, scratch).unwrap_or(f64::INFINITY);
+            let d = if empty {
+                f64::INFINITY
+            } else {
+                self.distance_in(k, pose, scratch).unwrap_or(f64::INFINITY)
+            };
             let (mean, sigma) = self.response(d);
             let noise: f64 = StandardNormal.sample(rng);
             let v = (mean + noise * sigma * self.params.noise_scale).clamp(0.0, 4095.0);
@@ -150,15 +159,31 @@ impl IrScratch {
         IrScratch { segments: Vec::with_capacity(n), discs: Vec::with_capacity(n), sin_cos: (0.0, 1.0) }
     }
 
-    fn gather(&mut self, pose: &Pose, me: usize, reach: f64, walls: &Walls, bodies: &Bodies) {
+    /// The walls within `reach` m and the bodies whose rims are within `body_reach`
+    /// m of the robot's centre (the others no sensor can read).
+    fn gather(
+        &mut self,
+        pose: &Pose,
+        me: usize,
+        reach: f64,
+        body_reach: f64,
+        walls: &Walls,
+        bodies: &Bodies,
+    ) {
         self.segments.clear();
         self.discs.clear();
         self.sin_cos = pose.theta.sin_cos();
         let c = pose.position();
         let h = Vec2::new(reach, reach);
-        walls.near(c - h, c + h, |_, s| self.segments.push(*s));
-        bodies.near_discs(c - h, c + h, |j, centre, rad, _| {
-            if j as usize != me {
+        walls.near(c - h, c + h, |_, s| {
+            if s.distance(c) <= reach {
+                self.segments.push(*s);
+            }
+        });
+        let hb = Vec2::new(body_reach, body_reach);
+        bodies.near_discs(c - hb, c + hb, |j, centre, rad, _| {
+            let r = body_reach + rad;
+            if j as usize != me && (centre - c).norm2() <= r * r {
                 self.discs.push((centre, rad));
             }
         });
