@@ -225,6 +225,12 @@ impl Grid {
         }
     }
 
+    /// Number of items in cell `cell`.
+    #[inline]
+    pub fn cell_len(&self, cell: usize) -> usize {
+        (self.starts[cell + 1] - self.starts[cell]) as usize
+    }
+
     /// The items in cell order (each cell's items in index order).
     #[inline]
     pub fn items(&self) -> &[u32] {

@@ -24,6 +24,9 @@ pub struct Walls {
     /// Segment sharing this segment's end vertex (`b`), if any.
     next: Vec<Option<u32>>,
     grid: Grid,
+    /// Per grid cell, the chessboard distance (in cells, saturating) to the nearest
+    /// cell holding a segment: no wall comes within `(k - 1) * cell` of the cell.
+    free: Vec<u16>,
     lo: Vec2,
     hi: Vec2,
 }
@@ -84,7 +87,19 @@ impl Walls {
         grid.rebuild(segments.iter().map(|s| {
             (Vec2::new(s.a.x.min(s.b.x), s.a.y.min(s.b.y)), Vec2::new(s.a.x.max(s.b.x), s.a.y.max(s.b.y)))
         }));
-        Walls { segments, ids, prev, next, grid, lo, hi }
+        let free = chessboard_distances(&grid);
+        Walls { segments, ids, prev, next, grid, free, lo, hi }
+    }
+
+    /// Whether no wall point lies within `r` of `p` (a sufficient test: `false` may
+    /// still mean none). One cell lookup; lets the queries skip the walls for
+    /// robots in the open. A point outside the grid is judged from the border cell
+    /// it is clamped to: the projection onto the grid's box brings it no farther
+    /// from any wall.
+    #[inline]
+    pub fn none_within(&self, p: Vec2, r: f64) -> bool {
+        let k = self.free[self.grid.shape().cell_of(p) as usize];
+        k > 1 && f64::from(k - 1) * self.grid.shape().cell_m > r
     }
 
     /// All segments.
@@ -139,6 +154,9 @@ impl Walls {
 
     /// Distance from `p` to the nearest wall point within `max_d` (or `max_d`).
     pub fn clearance(&self, p: Vec2, max_d: f64) -> f64 {
+        if self.none_within(p, max_d) {
+            return max_d;
+        }
         let r = Vec2::new(max_d, max_d);
         let mut best = max_d;
         self.near(p - r, p + r, |_, s| best = best.min(s.distance(p)));
@@ -152,6 +170,9 @@ impl Walls {
     /// Calls `f(point, distance, segment)` with the segment the point lies on (for a
     /// vertex, the segment it starts or, at an open end, ends).
     pub fn returns(&self, p: Vec2, max_d: f64, mut f: impl FnMut(Vec2, f64, u32)) {
+        if self.none_within(p, max_d) {
+            return;
+        }
         let r = Vec2::new(max_d, max_d);
         self.near(p - r, p + r, |i, s| {
             let (c, t) = s.closest_point(p);
@@ -184,6 +205,54 @@ impl Walls {
     }
 }
 
+/// The chessboard distance transform of the grid's occupied cells (two passes).
+fn chessboard_distances(grid: &Grid) -> Vec<u16> {
+    let shape = *grid.shape();
+    let (nx, ny) = (shape.nx as usize, shape.ny as usize);
+    let mut d: Vec<u16> = (0..nx * ny).map(|c| if grid.cell_len(c) > 0 { 0 } else { u16::MAX }).collect();
+    let relax = |d: &mut Vec<u16>, c: usize, from: usize| {
+        let v = d[from].saturating_add(1);
+        if v < d[c] {
+            d[c] = v;
+        }
+    };
+    for y in 0..ny {
+        for x in 0..nx {
+            let c = y * nx + x;
+            if x > 0 {
+                relax(&mut d, c, c - 1);
+            }
+            if y > 0 {
+                relax(&mut d, c, c - nx);
+                if x > 0 {
+                    relax(&mut d, c, c - nx - 1);
+                }
+                if x + 1 < nx {
+                    relax(&mut d, c, c - nx + 1);
+                }
+            }
+        }
+    }
+    for y in (0..ny).rev() {
+        for x in (0..nx).rev() {
+            let c = y * nx + x;
+            if x + 1 < nx {
+                relax(&mut d, c, c + 1);
+            }
+            if y + 1 < ny {
+                relax(&mut d, c, c + nx);
+                if x + 1 < nx {
+                    relax(&mut d, c, c + nx + 1);
+                }
+                if x > 0 {
+                    relax(&mut d, c, c + nx - 1);
+                }
+            }
+        }
+    }
+    d
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -193,6 +262,43 @@ mod tests {
             points: vec![Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(1.0, 1.0), Vec2::new(0.0, 1.0)],
             closed: true,
         }])
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(1024))]
+        /// The free-space test never claims a wall is far when one is within reach,
+        /// inside the grid or outside it.
+        #[test]
+        fn none_within_is_never_wrong(
+            walls in proptest::collection::vec((-3.0f64..3.0, -3.0f64..3.0, -3.0f64..3.0, -3.0f64..3.0), 1..4),
+            p in (-4.0f64..4.0, -4.0f64..4.0),
+            u in 0.8f64..1.2,
+        ) {
+            let specs: Vec<WallSpec> = walls
+                .iter()
+                .map(|&(a, b, c, d)| WallSpec { points: vec![Vec2::new(a, b), Vec2::new(c, d)], closed: false })
+                .collect();
+            let w = Walls::new(&specs);
+            let p = Vec2::new(p.0, p.1);
+            // around the true nearest distance, on both sides of it
+            let r = w.segments().iter().map(|s| s.distance(p)).fold(f64::INFINITY, f64::min) * u;
+            if w.none_within(p, r) {
+                for s in w.segments() {
+                    proptest::prop_assert!(s.distance(p) > r, "{:?} within {} of {:?}", s, r, p);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn none_within_sees_the_open_middle_of_a_room() {
+        let specs = [WallSpec {
+            points: vec![Vec2::new(0.0, 0.0), Vec2::new(4.0, 0.0), Vec2::new(4.0, 4.0), Vec2::new(0.0, 4.0)],
+            closed: true,
+        }];
+        let w = Walls::new(&specs);
+        assert!(w.none_within(Vec2::new(2.0, 2.0), 1.0));
+        assert!(!w.none_within(Vec2::new(0.1, 2.0), 0.15));
     }
 
     #[test]
