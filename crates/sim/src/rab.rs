@@ -474,20 +474,22 @@ impl RabMedium {
         let segs = &scratch.segments;
         // whether the disc of neighbour `nb` cuts a -> b, given that a body farther
         // from r than `reach` cannot
-        let cuts = |nb: &Neighbour, a: Vec2, d: Vec2, l2: f64, reach: f64| {
+        // (`inv_l2` = 1 / |d|^2, or 0 for a point)
+        let cuts = |nb: &Neighbour, a: Vec2, d: Vec2, inv_l2: f64, reach: f64| {
             if nb.dist - nb.radius > reach {
                 return false;
             }
-            let t = if l2 > 0.0 { ((nb.centre - a).dot(d) / l2).clamp(0.0, 1.0) } else { 0.0 };
+            let t = ((nb.centre - a).dot(d) * inv_l2).clamp(0.0, 1.0);
             (a + d * t - nb.centre).norm2() < nb.radius * nb.radius
         };
+        let inv = |l2: f64| if l2 > 0.0 { 1.0 / l2 } else { 0.0 };
         // whether a body (other than `skip`) cuts the segment a -> b (both within range
         // of the receiver r)
         let body_blocks = |a: Vec2, b: Vec2, skip: [usize; 3]| {
             let d = b - a;
-            let l2 = d.norm2();
+            let inv_l2 = inv(d.norm2());
             let reach = (a - r).norm().max((b - r).norm());
-            near.iter().any(|nb| !skip.contains(&nb.index) && cuts(nb, a, d, l2, reach))
+            near.iter().any(|nb| !skip.contains(&nb.index) && cuts(nb, a, d, inv_l2, reach))
         };
         // the same for a segment from q to the receiver, `len` = |q - r|
         let body_blocks_to_r = |q: Vec2, len: f64, skip: [usize; 3]| {
@@ -495,10 +497,10 @@ impl RabMedium {
                 return body_blocks(q, r, skip);
             }
             let d = r - q;
-            let l2 = d.norm2();
+            let inv_l2 = inv(d.norm2());
             scratch.in_direction(q - r).iter().any(|&k| {
                 let nb = &near[k as usize];
-                !skip.contains(&nb.index) && cuts(nb, q, d, l2, len)
+                !skip.contains(&nb.index) && cuts(nb, q, d, inv_l2, len)
             })
         };
         // whether a wall segment (other than two skipped) cuts a -> b
