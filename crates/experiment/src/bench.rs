@@ -105,11 +105,14 @@ pub fn swarm(n: usize, sim_seconds: f64, threads: usize, rab: bool) -> Result<Va
     sim.set_threads(threads);
     let steps = (sim_seconds / DT_S).round().max(1.0) as u64;
     let mut received = 0u64;
-    for _ in 0..steps {
-        sim.step();
-        if rab {
+    if rab {
+        for _ in 0..steps {
+            sim.step();
             received += (0..n).map(|i| sim.detections(i).len() as u64).sum::<u64>();
         }
+    } else {
+        // nothing is read between steps: one hand-over to the threads for all
+        sim.step_n(steps);
     }
     let wall_s = start.elapsed().as_secs_f64();
     let contacts: u64 = sim.states().iter().map(|s| s.contacts).sum();

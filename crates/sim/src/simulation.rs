@@ -404,14 +404,49 @@ impl Simulation {
 
     /// Advances the world by one control period.
     pub fn step(&mut self) {
-        // the whole step runs inside the pool, so each parallel phase only hands work
-        // to a worker that is already awake (one wake-up per step, not one per phase)
+        self.step_n(1);
+    }
+
+    /// Advances the world by `n` control periods, as `n` calls of [`Self::step`]
+    /// would (the same results), with one hand-over to the threads for all of them.
+    pub fn step_n(&mut self, n: u64) {
+        // The steps run on the pool's first worker while the others stay awake,
+        // taking the blocks of each parallel phase as soon as they are pushed. Left
+        // to sleep between phases, a worker here was woken too late to take part in
+        // most phases (measured: see docs/performance.md).
         #[cfg(feature = "parallel")]
         if let Some(pool) = self.pool.clone() {
-            pool.install(|| self.step_inner());
+            use std::sync::Mutex;
+            use std::sync::atomic::{AtomicBool, Ordering};
+            /// Tells the helpers the step is over, even if it panics.
+            struct Done<'a>(&'a AtomicBool);
+            impl Drop for Done<'_> {
+                fn drop(&mut self) {
+                    self.0.store(true, Ordering::Release);
+                }
+            }
+            let done = AtomicBool::new(false);
+            let this = Mutex::new(self);
+            pool.broadcast(|ctx| {
+                if ctx.index() == 0 {
+                    let _done = Done(&done);
+                    let mut sim = this.lock().unwrap_or_else(|e| e.into_inner());
+                    for _ in 0..n {
+                        sim.step_inner();
+                    }
+                } else {
+                    while !done.load(Ordering::Acquire) {
+                        if !matches!(rayon::yield_now(), Some(rayon::Yield::Executed)) {
+                            std::hint::spin_loop();
+                        }
+                    }
+                }
+            });
             return;
         }
-        self.step_inner();
+        for _ in 0..n {
+            self.step_inner();
+        }
     }
 
     fn step_inner(&mut self) {

@@ -161,3 +161,18 @@ fn wall_followers_with_rab_are_bit_identical_across_threads() {
     assert_eq!(first_difference(&runs[0], &runs[1]), None, "1 vs 2 threads");
     assert_eq!(first_difference(&runs[0], &runs[2]), None, "1 vs 3 threads");
 }
+
+#[test]
+fn step_n_is_n_steps_on_any_thread_count() {
+    let spec = benchmark_world(120, 3);
+    let (one, _) = run_sim(&spec, 1, 40);
+    for threads in [1, 2] {
+        let mut sim = Simulation::new(&spec, braitenbergs(&spec)).unwrap();
+        sim.set_threads(threads);
+        sim.step_n(25);
+        sim.step_n(0);
+        sim.step_n(15);
+        assert_eq!(sim.steps(), 40);
+        assert_eq!(fingerprint(&sim), one[39], "step_n on {threads} threads");
+    }
+}
