@@ -319,8 +319,13 @@ not the whole neighbourhood. A reflection off a body is tried only where it coul
 bound `d_s d_r < range rho a / 2` in `RabMedium::receive_with`, found through a per-step index of close \
 pairs); a property test checks that the pruned reception equals the exhaustive one, detection for \
 detection. What remains is the gather itself and the work of each received message (the bearing's \
-arctangent, the noise draws). The 2-thread speed-up is bounded by what the machine gives two independent \
-processes (the Threads table).\n\n\
+arctangent, the noise draws).\n\n\
+Threads: rayon's workers sleep when idle, and on this machine a worker asleep when a phase's blocks were \
+pushed from inside the pool was woken too late to take part in most phases. So a step runs on one worker \
+while the others stay awake, taking blocks as soon as they appear, and `wallfollow bench swarm` hands all \
+its steps to the threads at once (`Simulation::step_n`, the same steps as calling `step` repeatedly). What \
+keeps the speed-up below the two-process figure is the serial part of each step and the wait for the last \
+block of each phase.\n\n\
 Reproduce: `wallfollow report performance` (this file); the hot pieces alone: \
 `cargo bench -p wallfollow-sim --bench hot`; the paper scenario: `cargo bench -p wallfollow-experiment --bench paper`; \
 one configuration: `wallfollow bench swarm --robots N --sim-seconds S [--threads T] [--rab]`.\n";
