@@ -856,6 +856,33 @@ mod tests {
     }
 
     #[test]
+    fn pruning_holds_in_a_crowd_too_dense_for_the_close_lists() {
+        // 49 small robots 3 cm apart: more close neighbours than a list holds
+        let poses: Vec<Pose> = (0..49)
+            .map(|i| Pose::new(0.5 + 0.03 * (i % 7) as f64, 0.5 + 0.03 * (i / 7) as f64, i as f64))
+            .collect();
+        let walls =
+            Walls::new(&[WallSpec { points: vec![Vec2::new(0.0, 0.4), Vec2::new(2.0, 0.4)], closed: false }]);
+        let mut bodies = Bodies::new();
+        bodies.rebuild(poses.iter().map(|p| p.position()), &vec![0.012; poses.len()]);
+        bodies.index_close(CLOSE_M);
+        assert!(bodies.close_to(24, CLOSE_M).is_none(), "the centre robot's list overflows");
+        let m = RabMedium::new(RabParams { loss_probability: 0.0, ..Default::default() });
+        let (mut fast, mut slow) = (Vec::new(), Vec::new());
+        let mut scratch = RabScratch::default();
+        let mut body_copies = 0;
+        for me in 0..poses.len() {
+            let mut rng = ChaCha8Rng::seed_from_u64(9);
+            m.receive_impl::<true, _>(me, &poses, &walls, &bodies, &mut rng, &mut fast, &mut scratch);
+            let mut rng = ChaCha8Rng::seed_from_u64(9);
+            m.receive_impl::<false, _>(me, &poses, &walls, &bodies, &mut rng, &mut slow, &mut scratch);
+            assert_eq!(fast, slow, "receiver {me}");
+            body_copies += fast.iter().filter(|d| matches!(d.provenance, Provenance::Body(_))).count();
+        }
+        assert!(body_copies > 0, "bodies reflect in such a crowd");
+    }
+
+    #[test]
     fn measured_model_median_is_about_right() {
         let m = RabMedium::new(RabParams { range_noise: RangeNoise::Measured, ..quiet() });
         let mut rng = ChaCha8Rng::seed_from_u64(3);
