@@ -159,6 +159,11 @@ impl IrScratch {
         IrScratch { segments: Vec::with_capacity(n), discs: Vec::with_capacity(n), sin_cos: (0.0, 1.0) }
     }
 
+    /// `(sin, cos)` of the heading of the robot last gathered for.
+    pub fn heading_sin_cos(&self) -> (f64, f64) {
+        self.sin_cos
+    }
+
     /// The walls within `reach` m and the bodies whose rims are within `body_reach`
     /// m of the robot's centre (the others no sensor can read).
     fn gather(

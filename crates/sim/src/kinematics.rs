@@ -28,6 +28,13 @@ pub fn actual_wheels(body: &BodyParams, gain: [f64; 2], left_rad_s: f64, right_r
 /// does not depend on how a duration is split into steps.
 #[inline]
 pub fn integrate(pose: Pose, v: f64, omega: f64, dt: f64) -> Pose {
+    integrate_from(pose, pose.theta.sin_cos(), v, omega, dt)
+}
+
+/// [`integrate`] given `(sin, cos)` of the start heading (computed once per step
+/// and shared with the sensors).
+#[inline]
+pub fn integrate_from(pose: Pose, (sin0, cos0): (f64, f64), v: f64, omega: f64, dt: f64) -> Pose {
     let th1 = pose.theta + omega * dt;
     let (x, y) = if (omega * dt).abs() < 1e-9 {
         // second-order expansion, exact to rounding for tiny turns
@@ -35,7 +42,8 @@ pub fn integrate(pose: Pose, v: f64, omega: f64, dt: f64) -> Pose {
         (pose.x + v * dt * th_mid.cos(), pose.y + v * dt * th_mid.sin())
     } else {
         let k = v / omega;
-        (pose.x + k * (th1.sin() - pose.theta.sin()), pose.y - k * (th1.cos() - pose.theta.cos()))
+        let (sin1, cos1) = th1.sin_cos();
+        (pose.x + k * (sin1 - sin0), pose.y - k * (cos1 - cos0))
     };
     Pose { x, y, theta: wrap(th1) }
 }

@@ -11,7 +11,7 @@
 use crate::bodies::Bodies;
 use crate::geometry::{Pose, Vec2, sweep_disc_disc, sweep_disc_segment};
 use crate::ir::{IrModel, IrScratch};
-use crate::kinematics::{actual_wheels, body_speeds, integrate};
+use crate::kinematics::{actual_wheels, body_speeds, integrate_from};
 use crate::rab::{Detection, RabMedium, RabScratch};
 use crate::spec::{RobotSpec, WorldSpec};
 use crate::walls::{SegmentId, Walls};
@@ -495,8 +495,8 @@ impl Simulation {
                 &mut self.states,
                 &mut moves,
                 &|i, agent, state, m| {
-                    ctx.sense_and_decide(i, agent, state);
-                    *m = this.plan_move(i, state.decision.wheels, dt);
+                    let sin_cos = ctx.sense_and_decide(i, agent, state);
+                    *m = this.plan_move_from(i, state.decision.wheels, dt, sin_cos);
                 },
             );
             let planned = &moves;
@@ -593,11 +593,16 @@ impl WorldView<'_> {
     /// robots where they are now, stopping translation at the first contact (a disc
     /// may always turn in place). Reads only; [`Self::apply_move`] commits it.
     fn plan_move(&self, i: usize, wheels: WheelCommand, dt: f64) -> Move {
+        self.plan_move_from(i, wheels, dt, self.poses[i].theta.sin_cos())
+    }
+
+    /// [`Self::plan_move`] given `(sin, cos)` of the robot's heading.
+    fn plan_move_from(&self, i: usize, wheels: WheelCommand, dt: f64, sin_cos: (f64, f64)) -> Move {
         let spec = &self.robots[i];
         let (l, r) = actual_wheels(&spec.body, spec.motor_gain, wheels.left_rad_s, wheels.right_rad_s);
         let (v, w) = body_speeds(&spec.body, l, r);
         let start = self.poses[i];
-        let end = integrate(start, v, w, dt);
+        let end = integrate_from(start, sin_cos, v, w, dt);
         let rad = spec.body.radius_m;
         let n = ((w * dt).abs() / MAX_SUBSTEP_TURN_RAD).ceil().max(1.0) as usize;
         let mut cur = start.position();
@@ -606,7 +611,7 @@ impl WorldView<'_> {
             let next = if k == n {
                 end.position()
             } else {
-                integrate(start, v, w, dt * k as f64 / n as f64).position()
+                integrate_from(start, sin_cos, v, w, dt * k as f64 / n as f64).position()
             };
             match self.first_contact(i, cur, next, rad) {
                 None => cur = next,
@@ -736,9 +741,10 @@ struct SenseCtx<'a> {
 }
 
 impl SenseCtx<'_> {
-    fn sense_and_decide(&self, i: usize, agent: &mut Agent, state: &mut RobotState) {
+    /// Senses and decides for robot `i`; returns `(sin, cos)` of its heading.
+    fn sense_and_decide(&self, i: usize, agent: &mut Agent, state: &mut RobotState) -> (f64, f64) {
         let pose = &self.poses[i];
-        let ir_raw = SCRATCH.with_borrow_mut(|(ir, rab)| {
+        let (ir_raw, sin_cos) = SCRATCH.with_borrow_mut(|(ir, rab)| {
             let raw = self.ir.sense(pose, i, self.walls, self.bodies, &mut agent.ir_rng, ir);
             self.rab.receive_with(
                 i,
@@ -749,12 +755,13 @@ impl SenseCtx<'_> {
                 &mut agent.detections,
                 rab,
             );
-            raw
+            (raw, ir.heading_sin_cos())
         });
         agent.readings.clear();
         agent.readings.extend(agent.detections.iter().map(|d| d.reading));
         let readings = Readings { dt_s: self.dt, ir_raw, rab: &agent.readings, self_id: i as RobotId };
         state.decision = agent.controller.step(&readings);
         state.ir_raw = ir_raw;
+        sin_cos
     }
 }
