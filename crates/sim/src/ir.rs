@@ -24,6 +24,8 @@ pub struct IrModel {
     /// Farthest a body's rim can be from the robot's centre and still be read, m
     /// (bodies read `1 / body_reflection` times farther than walls).
     body_reach_m: f64,
+    /// [`Self::response`] with nothing in range (mean raw value, sigma).
+    far: (f64, f64),
     /// Ray directions per sensor (robot frame): the mounting direction plus the
     /// aperture offsets.
     dirs: Vec<[Vec2; 8]>,
@@ -41,7 +43,9 @@ impl IrModel {
         let mount = params.positions.iter().map(|p| p.norm()).fold(0.0, f64::max) + 1e-9;
         let reach_m = mount + max_range_m;
         let body_reach_m = mount + max_range_m * params.body_reflection;
-        IrModel { params, max_range_m, reach_m, body_reach_m, dirs }
+        let mut model = IrModel { params, max_range_m, reach_m, body_reach_m, far: (0.0, 0.0), dirs };
+        model.far = model.response(f64::INFINITY);
+        model
     }
 
     /// Farthest distance the table distinguishes, m (Webots: 0.07).
@@ -130,12 +134,10 @@ impl IrModel {
         let empty = scratch.segments.is_empty() && scratch.discs.is_empty();
         let mut out = [0u16; 8];
         for (k, o) in out.iter_mut().enumerate() {
-            let d = if empty {
-                f64::INFINITY
-            } else {
-                self.distance_in(k, pose, scratch).unwrap_or(f64::INFINITY)
+            let (mean, sigma) = match if empty { None } else { self.distance_in(k, pose, scratch) } {
+                Some(d) => self.response(d),
+                None => self.far,
             };
-            let (mean, sigma) = self.response(d);
             let noise: f64 = StandardNormal.sample(rng);
             let v = (mean + noise * sigma * self.params.noise_scale).clamp(0.0, 4095.0);
             // round half up; v >= 0
