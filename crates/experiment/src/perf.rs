@@ -117,6 +117,10 @@ pub fn write_performance_report(
     runs: usize,
     command: &str,
 ) -> Result<String, String> {
+    // the same reference run at the start and at the end shows how much the machine's
+    // speed drifted while the report ran (a shared virtual machine's does)
+    let reference = SwarmCase { robots: 1000, sim_seconds: 10.0, threads: 1, rab: false, processes: 1 };
+    let (ref_start, _, _) = measure_median(measure, &reference, 3)?;
     let mut md = String::new();
     let _ = writeln!(md, "# Performance\n");
     let _ = writeln!(
@@ -294,6 +298,14 @@ pub fn write_performance_report(
         "| no allocation in the hot loop | none per step | counted by a test (`crates/sim/tests/it/alloc.rs`) | met |\n",
     );
     md.push('\n');
+    let (ref_end, _, _) = measure_median(measure, &reference, 3)?;
+    let _ = writeln!(
+        md,
+        "Machine drift: the same reference run (N = 1000, 10 s simulated, median of 3) took {ref_start:.3} s \
+         at the start of this report and {ref_end:.3} s at its end ({:+.0}%). On a shared virtual machine \
+         the speed of the host varies; figures measured minutes apart differ by about that much.\n",
+        (ref_end / ref_start - 1.0) * 100.0
+    );
     md.push_str(PROFILE_NOTES);
     let path = docs.join("performance.md");
     let tmp = docs.join(".performance.md.tmp");
