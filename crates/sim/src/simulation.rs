@@ -435,9 +435,11 @@ impl Simulation {
                         sim.step_inner();
                     }
                 } else {
+                    // nothing to take: let the system run another thread, if any
+                    // wants this core (more threads than cores), else come straight back
                     while !done.load(Ordering::Acquire) {
                         if !matches!(rayon::yield_now(), Some(rayon::Yield::Executed)) {
-                            std::hint::spin_loop();
+                            std::thread::yield_now();
                         }
                     }
                 }
