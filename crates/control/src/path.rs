@@ -67,19 +67,6 @@ impl Trail {
         let i = (self.start + self.len) % TRAIL_CAPACITY;
         self.pts[i] = p;
         self.len += 1;
-        // smooth the point that now has two newer neighbours: the mean of the five
-        // around it (estimates are noisy; a turn of the target spans many points)
-        if self.len >= 5 {
-            let k = self.len - 3;
-            let (mut x, mut y) = (0.0, 0.0);
-            for j in k - 2..=k + 2 {
-                let q = self.get(j);
-                x += q.0;
-                y += q.1;
-            }
-            let idx = (self.start + k) % TRAIL_CAPACITY;
-            self.pts[idx] = (x / 5.0, y / 5.0);
-        }
     }
 
     /// Projects `p` on the trail, searching forward from the last projection (the

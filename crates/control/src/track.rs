@@ -29,7 +29,7 @@
 
 use crate::math::wrap_angle;
 use crate::path::{Trail, pursue};
-use crate::tracker::{OdomPose, Tracker, TrackerParams};
+use crate::tracker::{HISTORY, OdomPose, Tracker, TrackerParams};
 use crate::wall_follow::saturate;
 use crate::{Controller, Decision, IR_COUNT, Mode, Readings, RobotId, WheelCommand};
 
@@ -97,6 +97,11 @@ pub struct TrackParams {
     pub tracker: TrackerParams,
     /// Path mode: fraction of the target's estimated speed fed forward (default 0.5).
     pub feed_forward: f64,
+    /// Path mode: how long after the target passes a point the trail remembers it,
+    /// s (default 0.64). The point is the tracker's fixed-lag (Rauch-Tung-Striebel)
+    /// smoothed estimate, which uses the detections of that interval; 0 remembers
+    /// the filtered estimate at once.
+    pub smoothing_s: f64,
 }
 
 impl Default for TrackParams {
@@ -122,6 +127,7 @@ impl Default for TrackParams {
             axle_m: 0.053,
             tracker: TrackerParams::default(),
             feed_forward: 0.5,
+            smoothing_s: 0.64,
         }
     }
 }
@@ -194,6 +200,16 @@ impl Track {
         &self.params
     }
 
+    /// The follower's own pose by dead reckoning (its odometry frame).
+    pub fn odometry(&self) -> OdomPose {
+        self.odom
+    }
+
+    /// Path mode: the remembered path of the target, in the odometry frame.
+    pub fn trail(&self) -> &Trail {
+        &self.trail
+    }
+
     /// Index of the target detection to steer toward, per the mirror filter (none or
     /// farther; the gated filter uses its tracker, see [`Controller::step`]).
     pub fn select_target(&self, readings: &Readings<'_>) -> Option<usize> {
@@ -208,6 +224,15 @@ impl Track {
                 })
                 .map(|(i, _)| i),
         }
+    }
+
+    /// Path mode: how many periods behind the newest the smoother's estimate is
+    /// remembered, from [`TrackParams::smoothing_s`] (at most [`HISTORY`] - 1).
+    fn smoothing_lag(&self, dt_s: f64) -> usize {
+        if dt_s <= 0.0 || self.params.smoothing_s <= 0.0 {
+            return 0;
+        }
+        (libm::round(self.params.smoothing_s / dt_s) as usize).min(HISTORY - 1)
     }
 
     /// Eq. (8)-(9) for a target at bearing `phi_f` (rad) and range `d` (m).
@@ -263,7 +288,7 @@ impl Track {
     }
 
     /// Path mode: wheel speeds that follow the remembered path, holding `D` along it.
-    fn follow_path(&mut self, target: (f64, f64)) -> (f64, f64) {
+    fn follow_path(&mut self, target: (f64, f64), lag: usize) -> (f64, f64) {
         let p = self.params;
         let me = (self.odom.x, self.odom.y);
         let (goal, along) = match self.trail.project(me) {
@@ -294,7 +319,12 @@ impl Track {
         let v_line = ff + p.wheel_radius_m * p.kp_d * (straight - p.distance_m);
         // a path follower stops rather than backs up: its rear is not watched (Fig. 3
         // avoids obstacles ahead) and a convoy behind it would be hit
-        let v = if straight < p.distance_m { v_along.min(v_line) } else { v_along }.clamp(0.0, v_max);
+        let mut v = if straight < p.distance_m { v_along.min(v_line) } else { v_along }.clamp(0.0, v_max);
+        if self.tracker.history_len() <= lag {
+            // a young track (a few noisy ranges): wait until it has smoothed its
+            // first trail point rather than drive on one reading into the target
+            v = 0.0;
+        }
         let (v, w) = if v <= 0.0 { (v, 0.0) } else { pursue(&self.odom, goal, v, p.turn_gain) };
         let half = 0.5 * w * p.axle_m;
         ((v - half) / p.wheel_radius_m, (v + half) / p.wheel_radius_m)
@@ -319,7 +349,7 @@ impl Track {
             Some((b, r, pos, used)) => {
                 let (l, rr) = match p.mode {
                     TrackMode::Pursuit => self.track(b, r, elapsed),
-                    TrackMode::Path => self.follow_path(pos),
+                    TrackMode::Path => self.follow_path(pos, self.smoothing_lag(readings.dt_s)),
                 };
                 let wheels = saturate(l, rr, p.max_wheel_rad_s);
                 self.last_command = Some(wheels);
@@ -364,9 +394,17 @@ impl Controller for Track {
         if let Some((b, _, pos, used)) = seen {
             self.last_bearing = b;
             self.missing_s = 0.0;
-            // remember where the target was seen, not where it was predicted
-            if p.mode == TrackMode::Path && used.is_some() {
-                self.trail.push(pos);
+            // remember where the target was, as the detections since tell it
+            if p.mode == TrackMode::Path {
+                let lag = self.smoothing_lag(readings.dt_s);
+                if lag == 0 {
+                    // no smoothing: where the target was seen, not where it was predicted
+                    if used.is_some() {
+                        self.trail.push(pos);
+                    }
+                } else if let Some(q) = self.tracker.smoothed(lag) {
+                    self.trail.push(q);
+                }
             }
         } else {
             self.missing_s += readings.dt_s;
@@ -505,6 +543,26 @@ mod path_tests {
             }
         }
         (worst_dev, spacing)
+    }
+
+    #[test]
+    fn path_mode_waits_for_a_smoothed_track() {
+        let mut f = Track::new(TrackParams {
+            mode: TrackMode::Path,
+            mirror_filter: MirrorFilter::Gated,
+            ..Default::default()
+        });
+        // the target far ahead: a path follower would drive, but not on a track younger
+        // than the smoothing interval
+        let rab = [RabReading { bearing_rad: 0.0, range_m: 0.3, sender: 0 }];
+        let r = Readings { dt_s: 0.032, ir_raw: [0; 8], rab: &rab, self_id: 1 };
+        for _ in 0..20 {
+            let d = f.step(&r);
+            assert_eq!(d.mode, Mode::Tracking);
+            assert_eq!((d.wheels.left_rad_s, d.wheels.right_rad_s), (0.0, 0.0));
+        }
+        let d = f.step(&r);
+        assert!(d.wheels.left_rad_s > 0.0 && d.wheels.right_rad_s > 0.0);
     }
 
     #[test]

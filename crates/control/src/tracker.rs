@@ -96,6 +96,22 @@ pub struct TrackUpdate {
     pub rejected_mirrors: u8,
 }
 
+/// Most periods the smoother remembers ([`Tracker::smoothed`]).
+pub const HISTORY: usize = 40;
+
+/// One period of the filter, as the fixed-lag smoother needs it.
+#[derive(Debug, Clone, Copy, Default)]
+struct Epoch {
+    /// Prediction for this period (before its update) and its covariance.
+    xp: [f64; 4],
+    pp: [[f64; 4]; 4],
+    /// Filtered state after this period's update and its covariance.
+    xf: [f64; 4],
+    pf: [[f64; 4]; 4],
+    /// Time from the previous period, s.
+    dt: f64,
+}
+
 /// The Kalman-filter target tracker (module docs).
 #[derive(Debug, Clone)]
 pub struct Tracker {
@@ -107,6 +123,12 @@ pub struct Tracker {
     initialised: bool,
     since_update_s: f64,
     restarted: bool,
+    /// This period's prediction (the smoother's `xp`, `pp`) and its `dt`.
+    pred: ([f64; 4], [[f64; 4]; 4], f64),
+    /// The last periods, oldest first, in a ring.
+    hist: [Epoch; HISTORY],
+    hist_start: usize,
+    hist_len: usize,
 }
 
 /// Most wall returns considered for mirror prediction.
@@ -127,7 +149,66 @@ impl Tracker {
             initialised: false,
             since_update_s: 0.0,
             restarted: false,
+            pred: ([0.0; 4], [[0.0; 4]; 4], 0.0),
+            hist: [Epoch::default(); HISTORY],
+            hist_start: 0,
+            hist_len: 0,
         }
+    }
+
+    /// Number of periods the smoother holds (at most [`HISTORY`]).
+    pub fn history_len(&self) -> usize {
+        self.hist_len
+    }
+
+    /// Records this period's prediction and filtered state for the smoother.
+    fn record(&mut self) {
+        if !self.initialised {
+            return;
+        }
+        let (xp, pp, dt) = self.pred;
+        let e = Epoch { xp, pp, xf: self.x, pf: self.p, dt };
+        if self.hist_len == HISTORY {
+            self.hist_start = (self.hist_start + 1) % HISTORY;
+            self.hist_len -= 1;
+        }
+        self.hist[(self.hist_start + self.hist_len) % HISTORY] = e;
+        self.hist_len += 1;
+    }
+
+    /// Fixed-lag smoothing (Rauch-Tung-Striebel): the estimated target position
+    /// `lag` periods ago given every detection since, or `None` if the track is
+    /// younger than that. The path behind the target is in the past, so a path
+    /// follower can afford to wait for the detections that come after a point.
+    pub fn smoothed(&self, lag: usize) -> Option<(f64, f64)> {
+        if lag >= self.hist_len {
+            return None;
+        }
+        let at = |k: usize| &self.hist[(self.hist_start + k) % HISTORY];
+        let newest = self.hist_len - 1;
+        let mut xs = at(newest).xf;
+        for k in (newest - lag..newest).rev() {
+            let (e, next) = (at(k), at(k + 1));
+            let Some(inv) = inverse4(&next.pp) else {
+                return Some((e.xf[0], e.xf[1]));
+            };
+            // C = Pf F' Pp^-1
+            let dt = next.dt;
+            let mut pft = [[0.0; 4]; 4];
+            for (i, row) in pft.iter_mut().enumerate() {
+                for (j, v) in row.iter_mut().enumerate() {
+                    // (Pf F')_{ij} = Pf_{ij} + dt Pf_{i,j+2} for j < 2
+                    *v = if j < 2 { e.pf[i][j] + dt * e.pf[i][j + 2] } else { e.pf[i][j] };
+                }
+            }
+            let d: [f64; 4] = core::array::from_fn(|i| xs[i] - next.xp[i]);
+            let mut y = [0.0; 4];
+            for (i, yi) in y.iter_mut().enumerate() {
+                *yi = (0..4).map(|j| inv[i][j] * d[j]).sum();
+            }
+            xs = core::array::from_fn(|i| e.xf[i] + (0..4).map(|j| pft[i][j] * y[j]).sum::<f64>());
+        }
+        Some((xs[0], xs[1]))
     }
 
     /// Whether the track holds an estimate.
@@ -173,6 +254,7 @@ impl Tracker {
             n[k + 2][k + 2] += q * dt2;
         }
         self.p = n;
+        self.pred = (self.x, self.p, dt);
     }
 
     /// Measurement covariance of a detection at `bearing`, `range` seen from `pose`,
@@ -226,6 +308,9 @@ impl Tracker {
         self.initialised = true;
         self.since_update_s = 0.0;
         self.restarted = true;
+        self.pred = (self.x, self.p, 0.0);
+        self.hist_len = 0;
+        self.hist_start = 0;
     }
 
     /// Whether the track was (re)started since the last call.
@@ -272,6 +357,7 @@ impl Tracker {
             }
             self.since_update_s = 0.0;
         }
+        self.record();
     }
 
     /// One period: predict by `dt`, then associate this period's detections with the
@@ -365,11 +451,50 @@ impl Tracker {
                     self.update(z, r);
                 }
                 self.since_update_s = 0.0;
+                self.record();
                 TrackUpdate { used: Some(i), rejected_mirrors: rejected }
             }
-            None => TrackUpdate { used: None, rejected_mirrors: rejected },
+            None => {
+                self.record();
+                TrackUpdate { used: None, rejected_mirrors: rejected }
+            }
         }
     }
+}
+
+/// Inverse of a 4x4 matrix by Gauss-Jordan elimination with partial pivoting, or
+/// `None` if it is singular.
+fn inverse4(m: &[[f64; 4]; 4]) -> Option<[[f64; 4]; 4]> {
+    let mut a = *m;
+    let mut inv = [[0.0; 4]; 4];
+    for (i, row) in inv.iter_mut().enumerate() {
+        row[i] = 1.0;
+    }
+    for c in 0..4 {
+        let piv = (c..4).max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))?;
+        if a[piv][c].abs() < 1e-300 {
+            return None;
+        }
+        a.swap(c, piv);
+        inv.swap(c, piv);
+        let d = a[c][c];
+        for j in 0..4 {
+            a[c][j] /= d;
+            inv[c][j] /= d;
+        }
+        for r in 0..4 {
+            if r != c {
+                let f = a[r][c];
+                if f != 0.0 {
+                    for j in 0..4 {
+                        a[r][j] -= f * a[c][j];
+                        inv[r][j] -= f * inv[c][j];
+                    }
+                }
+            }
+        }
+    }
+    Some(inv)
 }
 
 #[cfg(test)]
@@ -407,6 +532,68 @@ mod tests {
         let u = t.step(&pose, &[mirror, det(-core::f64::consts::FRAC_PI_2, 0.085, 1)], 1, 0.032);
         assert_eq!(u.used, None, "coasts instead of chasing the mirror");
         assert_eq!(u.rejected_mirrors, 1);
+    }
+
+    #[test]
+    fn inverse_of_a_4x4() {
+        let m = [[4.0, 1.0, 0.0, 0.5], [1.0, 3.0, 0.2, 0.0], [0.0, 0.2, 2.0, 0.1], [0.5, 0.0, 0.1, 1.0]];
+        let inv = inverse4(&m).unwrap();
+        for (i, row) in m.iter().enumerate() {
+            for j in 0..4 {
+                let v: f64 = row.iter().zip(&inv).map(|(a, r)| a * r[j]).sum();
+                assert!((v - if i == j { 1.0 } else { 0.0 }).abs() < 1e-12);
+            }
+        }
+        assert!(inverse4(&[[1.0, 2.0, 0.0, 0.0], [2.0, 4.0, 0.0, 0.0], [0.0; 4], [0.0; 4]]).is_none());
+    }
+
+    #[test]
+    fn smoothing_beats_filtering_on_a_noisy_straight_line() {
+        // a target 10 cm ahead driving straight along y = 0 at 8 cm/s, seen with
+        // noisy bearing (deterministic pseudo-noise): the lateral error of the
+        // estimate 20 periods back, given the periods since, is smaller than that of
+        // the filtered estimate when it was the newest
+        let mut t = Tracker::new(0, TrackerParams::default());
+        let pose = OdomPose::default();
+        let mut seed = 12345u64;
+        let mut noise = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.12
+        };
+        let (mut filt, mut smooth) = ([0.0; 400], [0.0; 400]);
+        for (k, f) in filt.iter_mut().enumerate() {
+            let x = 0.1 + 0.08 * 0.032 * k as f64;
+            let b = noise();
+            t.step_with(&pose, &[det(b, x, 0)], Some(0), 0.032);
+            *f = t.position().1;
+            if let Some(p) = t.smoothed(20) {
+                smooth[k - 20] = p.1;
+            }
+        }
+        let rms = |v: &[f64]| libm::sqrt(v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64);
+        let (f, s) = (rms(&filt[50..370]), rms(&smooth[50..370]));
+        assert!(s < 0.7 * f, "smoothed {s} vs filtered {f}");
+        assert_eq!(t.smoothed(HISTORY), None);
+        assert!(t.smoothed(HISTORY - 1).is_some());
+    }
+
+    #[test]
+    fn smoother_starts_over_with_a_new_track() {
+        let mut t = Tracker::new(0, TrackerParams::default());
+        let pose = OdomPose::default();
+        for _ in 0..10 {
+            t.step_with(&pose, &[det(0.0, 0.1, 0)], Some(0), 0.032);
+        }
+        assert_eq!(t.history_len(), 10);
+        assert!(t.smoothed(9).is_some() && t.smoothed(10).is_none());
+        // no detection for longer than the coast limit: the next one starts a new track
+        for _ in 0..60 {
+            t.step_with(&pose, &[], None, 0.032);
+        }
+        t.step_with(&pose, &[det(1.0, 0.2, 0)], Some(0), 0.032);
+        assert_eq!(t.history_len(), 1);
+        let p = t.smoothed(0).unwrap();
+        assert!((libm::hypot(p.0, p.1) - 0.2).abs() < 1e-9);
     }
 
     #[test]

@@ -28,7 +28,8 @@
 //! distance_m = 0.10                   # D, > 0
 //! ir_threshold = 150                  # integer in 0..=4095
 //! mirror_filter = "farther"           # "none" | "farther" | "gated"
-//! mode = "pursuit"                    # "pursuit" | "path"; path mode: lookahead_m, turn_gain
+//! mode = "pursuit"                    # "pursuit" | "path"; path mode: lookahead_m, turn_gain,
+//!                                     # smoothing_s
 //! # kp_phi, kd_phi, kp_d, kd_d, avoid_forward_rad_s, avoid_turn_rad_s, search_turn_rad_s,
 //! # lost_hold_s
 //! [robots.braitenberg]                # only for controller = "braitenberg": bias, max_speed_m_s

@@ -125,6 +125,7 @@ pub(crate) struct RawTrack {
     pub(crate) mode: Option<String>,
     pub(crate) lookahead_m: Option<f64>,
     pub(crate) turn_gain: Option<f64>,
+    pub(crate) smoothing_s: Option<f64>,
 }
 
 /// `[robots.braitenberg]`.

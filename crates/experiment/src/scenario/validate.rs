@@ -478,6 +478,7 @@ fn track(
         mode,
         lookahead_m: opt(ctx, &p.k("lookahead_m"), raw.lookahead_m, d.lookahead_m, positive)?,
         turn_gain: opt(ctx, &p.k("turn_gain"), raw.turn_gain, d.turn_gain, finite)?,
+        smoothing_s: opt(ctx, &p.k("smoothing_s"), raw.smoothing_s, d.smoothing_s, non_negative)?,
         wheel_radius_m: body.wheel_radius_m,
         axle_m: body.axle_m,
         ..d
