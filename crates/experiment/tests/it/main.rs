@@ -1,5 +1,6 @@
 //! Scenario tests: the shipped paper scenarios reproduce the paper's findings.
 //! One integration-test binary for the crate (fast links on small machines).
 
+mod own_arenas;
 mod paper;
 mod sweep;
