@@ -52,29 +52,33 @@ pub const PEERS: [(usize, f64, f64); 4] =
 
 /// Median of `runs` measurements: (wall s, steps, peak RSS).
 fn measure_median(measure: &Measure<'_>, case: &SwarmCase, runs: usize) -> Result<(f64, u64, u64), String> {
-    let (wall, steps, rss, _) = measure_median_full(measure, case, runs)?;
-    Ok((wall, steps, rss))
+    let samples = &measure_rounds(measure, std::slice::from_ref(case), runs)?[0];
+    let walls: Vec<f64> = samples.iter().map(|s| s.wall_s).collect();
+    let rss = samples.iter().map(|s| s.peak_rss_bytes).max().unwrap_or(0);
+    Ok((median(&walls), samples.last().map_or(0, |s| s.steps), rss))
 }
 
-/// [`measure_median`] plus the messages received per robot-step (the last run's:
-/// the simulation is deterministic).
-fn measure_median_full(
+/// Measures several cases in turn, `runs` rounds of one run each, so that a drift
+/// of the machine's speed affects them alike: per case, every round's sample.
+fn measure_rounds(
     measure: &Measure<'_>,
-    case: &SwarmCase,
+    cases: &[SwarmCase],
     runs: usize,
-) -> Result<(f64, u64, u64, f64), String> {
-    let mut walls = Vec::new();
-    let mut rss = 0;
-    let mut steps = 0;
-    let mut messages = 0.0;
+) -> Result<Vec<Vec<SwarmSample>>, String> {
+    let mut out = vec![Vec::new(); cases.len()];
     for _ in 0..runs {
-        let s = measure(case)?;
-        walls.push(s.wall_s);
-        rss = rss.max(s.peak_rss_bytes);
-        steps = s.steps;
-        messages = s.messages_per_robot_step;
+        for (case, samples) in cases.iter().zip(out.iter_mut()) {
+            samples.push(measure(case)?);
+        }
     }
-    Ok((median(&walls), steps, rss, messages))
+    Ok(out)
+}
+
+/// Median over rounds of `work(b) / wall(b)` against `work(a) / wall(a)`: how many
+/// times faster `b` ran than `a` in the same round. `work_*` is robot-steps per run.
+fn paired_ratio(a: &[SwarmSample], work_a: f64, b: &[SwarmSample], work_b: f64) -> f64 {
+    let r: Vec<f64> = a.iter().zip(b).map(|(x, y)| (work_b / y.wall_s) / (work_a / x.wall_s)).collect();
+    median(&r)
 }
 
 /// Median wall time of the paper-fig5 simulation (world built, all steps, no logs
@@ -209,41 +213,46 @@ pub fn write_performance_report(
     let mut speedups = Vec::new();
     let mut ceilings = Vec::new();
     for (n, secs) in [(1000, 60.0), (10_000, 20.0)] {
-        let mut one = 0.0;
-        for t in [1, 2] {
-            let case = SwarmCase { robots: n, sim_seconds: secs, threads: t, rab: false, processes: 1 };
-            let (wall, steps, _) = measure_median(measure, &case, runs)?;
-            let rs = (n as u64 * steps) as f64 / wall;
-            if t == 1 {
-                one = rs;
-                let _ = writeln!(md, "| {n} | 1 | {:.0}k | 1.00x | |", rs / 1e3);
-            } else {
-                let pair = SwarmCase { threads: 1, processes: 2, ..case };
-                let (pair_wall, pair_steps, _) = measure_median(measure, &pair, runs)?;
-                let ceiling = (2 * n as u64 * pair_steps) as f64 / pair_wall / one;
-                let _ = writeln!(md, "| {n} | 2 | {:.0}k | {:.2}x | {ceiling:.2}x |", rs / 1e3, rs / one);
-                speedups.push(rs / one);
-                ceilings.push(ceiling);
-            }
-        }
+        let one = SwarmCase { robots: n, sim_seconds: secs, threads: 1, rab: false, processes: 1 };
+        let two = SwarmCase { threads: 2, ..one };
+        let pair = SwarmCase { processes: 2, ..one };
+        let rounds = measure_rounds(measure, &[one, two, pair], runs)?;
+        let work = (n as u64 * rounds[0][0].steps) as f64;
+        let rate = |k: usize| work / median(&rounds[k].iter().map(|s| s.wall_s).collect::<Vec<_>>());
+        let speedup = paired_ratio(&rounds[0], work, &rounds[1], work);
+        let ceiling = paired_ratio(&rounds[0], work, &rounds[2], 2.0 * work);
+        let _ = writeln!(md, "| {n} | 1 | {:.0}k | 1.00x | |", rate(0) / 1e3);
+        let _ = writeln!(md, "| {n} | 2 | {:.0}k | {speedup:.2}x | {ceiling:.2}x |", rate(1) / 1e3);
+        speedups.push(speedup);
+        ceilings.push(ceiling);
     }
+    let _ = writeln!(
+        md,
+        "\nThe three configurations of a size run in turn, round after round; a speed-up is the median over \
+         rounds of the ratio within a round."
+    );
     // range & bearing
     let case_ir = SwarmCase { robots: 1000, sim_seconds: 20.0, threads: 1, rab: false, processes: 1 };
     let case_rab = SwarmCase { rab: true, ..case_ir };
-    let (w_ir, st_ir, _) = measure_median(measure, &case_ir, runs)?;
-    let (w_rab, st_rab, _, messages) = measure_median_full(measure, &case_rab, runs)?;
-    let ns_ir = w_ir * 1e9 / (1000 * st_ir) as f64;
-    let ns_rab = w_rab * 1e9 / (1000 * st_rab) as f64;
+    let rounds = measure_rounds(measure, &[case_ir, case_rab], runs)?;
+    let ns = |k: usize| {
+        let walls: Vec<f64> = rounds[k].iter().map(|s| s.wall_s).collect();
+        median(&walls) * 1e9 / (1000 * rounds[k][0].steps) as f64
+    };
+    let (ns_ir, ns_rab) = (ns(0), ns(1));
+    let messages = rounds[1][0].messages_per_robot_step;
+    // the cost ratio, paired within rounds
+    let rab_ratio = 1.0 / paired_ratio(&rounds[0], 1.0, &rounds[1], 1.0);
     let per_message = (ns_rab - ns_ir) / messages.max(1e-9);
     let _ = writeln!(
         md,
         "\n## Range & bearing at scale\n\nN = 1000, every robot emitting each step, reflections off walls and \
-         bodies on: {ns_rab:.0} ns per robot-step against {ns_ir:.0} ns IR only ({:.1}x). Each robot receives \
+         bodies on: {ns_rab:.0} ns per robot-step against {ns_ir:.0} ns IR only ({rab_ratio:.1}x, median of the \
+         ratios within rounds that run both in turn). Each robot receives \
          {messages:.1} messages per step (direct paths and reflections, after losses), so range & bearing \
          costs {per_message:.0} ns per received message, everything included: the neighbourhood, the line of \
          sight, the reflections and, per message, an arctangent for the bearing, two Gaussian draws and an \
-         exponential for the noise, and the draws for loss and delivery order.\n",
-        ns_rab / ns_ir
+         exponential for the noise, and the draws for loss and delivery order.\n"
     );
     // paper scenario
     let paper = paper_simulation_s(scenarios, 20)?;
@@ -281,12 +290,7 @@ pub fn write_performance_report(
         format!("{flat:.2}x (largest / smallest, equal simulated time)"),
         flat <= 1.5,
     ));
-    md.push_str(&row(
-        "R&B at N = 1000",
-        "<= 3x IR only",
-        format!("{:.1}x", ns_rab / ns_ir),
-        ns_rab / ns_ir <= 3.0,
-    ));
+    md.push_str(&row("R&B at N = 1000", "<= 3x IR only", format!("{rab_ratio:.1}x"), rab_ratio <= 3.0));
     md.push_str(&row("paper scenario", "< 20 ms", format!("{:.1} ms", paper * 1e3), paper < 0.020));
     md.push_str(&row(
         "memory, N = 100,000, no logging",
