@@ -145,11 +145,39 @@ pub struct Simulation {
     pool: PoolRef,
     /// Per-step buffers, kept to avoid allocating in the loop.
     moves: Vec<Move>,
-    /// Per robot, whether its planned move conflicts, and its clearance after the
-    /// step as planned.
-    conflict: Vec<(bool, f64)>,
+    /// Per robot, what the conflict pass found (reused between steps).
+    conflict: Vec<Outcome>,
     /// Robots whose clearance must be recomputed after the conflicting moves.
     dirty: Vec<bool>,
+}
+
+/// What the conflict pass finds for one robot: whether its planned move conflicts,
+/// and its contact state before the step (to redo the contact update if its
+/// clearance changes).
+#[derive(Debug, Clone, Copy, Default)]
+struct Outcome {
+    conflict: bool,
+    touching: bool,
+    contacts: u64,
+}
+
+/// Commits a move to a robot's pose and state.
+fn apply_to(m: &Move, pose: &mut Pose, st: &mut RobotState) {
+    *pose = m.to;
+    st.pose = m.to;
+    st.wheels = m.wheels;
+    st.blocked_by = m.blocked;
+}
+
+/// Records a robot's clearance after its move and counts a contact on the rising
+/// edge of touching (blocked, or within [`CONTACT_TOLERANCE_M`] of a surface).
+fn update_contacts(st: &mut RobotState, clearance: f64) {
+    st.clearance_m = clearance;
+    let touching = st.blocked_by.is_some() || clearance < CONTACT_TOLERANCE_M;
+    if touching && !st.touching {
+        st.contacts += 1;
+    }
+    st.touching = touching;
 }
 
 /// A planned move of one robot in one step.
@@ -171,31 +199,9 @@ type PoolRef = Option<std::sync::Arc<rayon::ThreadPool>>;
 #[cfg(not(feature = "parallel"))]
 type PoolRef = Option<()>;
 
-/// Runs `f(i, &mut items[i])` for every item, on the pool's threads in contiguous
-/// blocks if there is a pool (the order of calls does not matter: each call reads
-/// shared state only and writes its own item).
-fn par_each<T: Send>(pool: &PoolRef, threads: usize, items: &mut [T], f: &(dyn Fn(usize, &mut T) + Sync)) {
-    #[cfg(feature = "parallel")]
-    if let Some(pool) = pool {
-        let per = items.len().div_ceil(CHUNKS_PER_THREAD * threads.max(1)).max(1);
-        pool.scope(|scope| {
-            for (b, block) in items.chunks_mut(per).enumerate() {
-                scope.spawn(move |_| {
-                    for (k, it) in block.iter_mut().enumerate() {
-                        f(b * per + k, it);
-                    }
-                });
-            }
-        });
-        return;
-    }
-    let _ = (pool, threads);
-    for (i, it) in items.iter_mut().enumerate() {
-        f(i, it);
-    }
-}
-
-/// [`par_each`] over three slices of equal length.
+/// Runs `f(i, &mut a[i], &mut b[i], &mut c[i])` for every index, on the pool's
+/// threads in contiguous blocks if there is a pool (the order of calls does not
+/// matter: each call reads shared state only and writes its own items).
 fn par_zip3<A: Send, B: Send, C: Send>(
     pool: &PoolRef,
     threads: usize,
@@ -477,7 +483,7 @@ impl Simulation {
         let mut moves = std::mem::take(&mut self.moves);
         let mut conflict = std::mem::take(&mut self.conflict);
         moves.resize(n, Move::default());
-        conflict.resize(n, (false, 0.0));
+        conflict.resize(n, Outcome::default());
         {
             // built field by field (not `self.view()`): agents and states are borrowed
             // mutably beside it
@@ -501,57 +507,72 @@ impl Simulation {
                     *m = this.plan_move_from(i, state.decision.wheels, dt, sin_cos);
                 },
             );
+        }
+        {
+            // 3. In one pass: whether each planned move conflicts (a move stopped by
+            // another robot's start-of-step position is re-planned too: that robot may
+            // have moved away); each robot's clearance as if every move went as
+            // planned; and, for the robots without conflict, the move applied and the
+            // contact update. The pass reads planned moves only, never poses.
+            let view = WorldView {
+                robots: &self.robots,
+                walls: &self.walls,
+                bodies: &self.bodies,
+                poses: &[],
+                radii: &self.radii,
+                max_step_m: self.max_step_m,
+            };
+            let this = &view;
             let planned = &moves;
-            // a move stopped by another robot's start-of-step position is re-planned too:
-            // that robot may have moved away. In the same pass, each robot's clearance
-            // as if every move went as planned: final for all but the robots near a
-            // conflicting one (3. below)
-            par_each(pool, self.threads, &mut conflict, &|i, c| {
-                let conflicts =
-                    matches!(planned[i].blocked, Some(Contact::Robot(_))) || this.conflicts(i, planned);
-                *c = (conflicts, this.clearance_with(i, |j| planned[j].to.position()));
-            });
+            par_zip3(
+                pool,
+                self.threads,
+                &mut conflict,
+                &mut self.poses,
+                &mut self.states,
+                &|i, o, pose, st| {
+                    let m = &planned[i];
+                    let conflicts =
+                        matches!(m.blocked, Some(Contact::Robot(_))) || this.conflicts(i, planned);
+                    let clearance = this.clearance_with(i, |j| planned[j].to.position());
+                    *o = Outcome { conflict: conflicts, touching: st.touching, contacts: st.contacts };
+                    if !conflicts {
+                        apply_to(m, pose, st);
+                        update_contacts(st, clearance);
+                    }
+                },
+            );
         }
-        for (i, (m, &(c, _))) in moves.iter().zip(&conflict).enumerate() {
-            if !c {
-                self.apply_move(i, m);
-            }
-        }
-        for (i, &(c, _)) in conflict.iter().enumerate() {
-            if c {
+        // 4. the conflicting robots, re-planned one by one in index order against the
+        // positions so far
+        for i in 0..n {
+            if conflict[i].conflict {
                 let m = self.view().plan_move(i, self.states[i].decision.wheels, dt);
                 self.apply_move(i, &m);
             }
         }
-        // 3. contacts and clearances, after everyone moved: a clearance computed from
-        // the planned moves is recomputed if its query could see a robot whose move
-        // was re-planned (a query reads the bodies whose start-of-step centres lie
-        // within its box, widened by the largest radius)
+        // 5. a clearance computed from the planned moves is recomputed if its query
+        // could see a robot whose move was re-planned (a query reads the bodies whose
+        // start-of-step centres lie within its box, widened by the largest radius),
+        // and the contact update redone from the state before the step
         let mut dirty = std::mem::take(&mut self.dirty);
         dirty.clear();
         dirty.resize(n, false);
         let reach = CLEARANCE_HORIZON_M + 2.0 * self.bodies.max_radius() + 2.0 * self.max_step_m;
         let h = Vec2::new(reach, reach);
-        for (i, &(c, _)) in conflict.iter().enumerate() {
-            if c {
+        for (i, o) in conflict.iter().enumerate() {
+            if o.conflict {
                 dirty[i] = true;
                 let from = moves[i].from;
                 self.bodies.near(from - h, from + h, |k| dirty[k as usize] = true);
             }
         }
-        {
-            let this = self.view();
-            for (k, _) in dirty.iter().enumerate().filter(|(_, d)| **d) {
-                conflict[k].1 = this.clearance(k);
-            }
-        }
-        for (st, &(_, c)) in self.states.iter_mut().zip(&conflict) {
-            st.clearance_m = c;
-            let touching = st.blocked_by.is_some() || c < CONTACT_TOLERANCE_M;
-            if touching && !st.touching {
-                st.contacts += 1;
-            }
-            st.touching = touching;
+        for k in (0..n).filter(|&k| dirty[k]) {
+            let clearance = self.view().clearance(k);
+            let st = &mut self.states[k];
+            st.touching = conflict[k].touching;
+            st.contacts = conflict[k].contacts;
+            update_contacts(st, clearance);
         }
         self.moves = moves;
         self.conflict = conflict;
@@ -571,11 +592,7 @@ impl Simulation {
     }
 
     fn apply_move(&mut self, i: usize, m: &Move) {
-        self.poses[i] = m.to;
-        let st = &mut self.states[i];
-        st.pose = m.to;
-        st.wheels = m.wheels;
-        st.blocked_by = m.blocked;
+        apply_to(m, &mut self.poses[i], &mut self.states[i]);
     }
 }
 
