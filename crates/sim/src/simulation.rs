@@ -545,8 +545,8 @@ impl Simulation {
         }
         // 4. the conflicting robots, re-planned one by one in index order against the
         // positions so far
-        for i in 0..n {
-            if conflict[i].conflict {
+        for (i, o) in conflict.iter().enumerate() {
+            if o.conflict {
                 let m = self.view().plan_move(i, self.states[i].decision.wheels, dt);
                 self.apply_move(i, &m);
             }
