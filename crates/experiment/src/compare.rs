@@ -32,6 +32,24 @@ const ROWS: [(&str, &str, f64, &str); 8] = [
     ("contacts", "contacts (largest)", 1.0, ""),
 ];
 
+/// Variants of path + gated on paper-fig5 that remove one source of error after
+/// another, to show what limits the design: label and extra overrides.
+pub const LIMITS: [(&str, &[(&str, &str)]); 3] = [
+    ("no range noise", &[("media.rab.range_noise_sigma", "0")]),
+    (
+        "no range noise, follower's motors equal",
+        &[("media.rab.range_noise_sigma", "0"), ("robots.follower.motor_gain", "[1.0, 1.0]")],
+    ),
+    (
+        "no range or bearing noise, follower's motors equal",
+        &[
+            ("media.rab.range_noise_sigma", "0"),
+            ("media.rab.bearing_noise_deg", "0"),
+            ("robots.follower.motor_gain", "[1.0, 1.0]"),
+        ],
+    ),
+];
+
 /// The runs behind the comparison.
 #[derive(Debug, Clone)]
 pub struct Comparison {
@@ -41,6 +59,8 @@ pub struct Comparison {
     pub fig5: Vec<Vec<RunResult>>,
     /// Convoy lengths and, per length, the runs per seed (path + gated).
     pub convoys: Vec<(usize, Vec<RunResult>)>,
+    /// paper-fig5 with path + gated per variant (in [`LIMITS`] order), per seed.
+    pub limits: Vec<Vec<RunResult>>,
 }
 
 fn design_overrides(mode: &str, filter: &str) -> Vec<Override> {
@@ -73,12 +93,20 @@ pub fn run_comparison(scenarios: &Path, seeds: &[u64], lengths: &[usize]) -> Res
             jobs.push(truncated(&scenario::load(&convoy, &[], Some(seed))?, n));
         }
     }
+    for (_, extra) in LIMITS {
+        let mut o = design_overrides("path", "gated");
+        o.extend(extra.iter().map(|&(path, value)| Override { path: path.into(), value: value.into() }));
+        for &seed in seeds {
+            jobs.push(scenario::load(&fig5, &o, Some(seed))?);
+        }
+    }
     let results: Vec<RunResult> = jobs.par_iter().map(|s| simulate(s, 1)).collect::<Result<_, _>>()?;
     let k = seeds.len();
     let mut chunks = results.chunks(k.max(1)).map(<[RunResult]>::to_vec);
     let fig5 = (0..DESIGNS.len()).filter_map(|_| chunks.next()).collect();
     let convoys = lengths.iter().filter_map(|&n| chunks.next().map(|c| (n, c))).collect();
-    Ok(Comparison { seeds: seeds.to_vec(), fig5, convoys })
+    let limits = (0..LIMITS.len()).filter_map(|_| chunks.next()).collect();
+    Ok(Comparison { seeds: seeds.to_vec(), fig5, convoys, limits })
 }
 
 fn vals(runs: &[RunResult], robot: &str, key: &str) -> Vec<f64> {
@@ -197,6 +225,30 @@ pub fn write_comparison(
     plot::xy_svg(&xp, &figs.join("compare-convoy.svg"))
         .map_err(|e| crate::run::RunError::Plot(e.to_string()))?;
     let _ = writeln!(md, "\n![string gains](figures/compare-convoy.svg)\n");
+    // what limits path + gated
+    let _ = writeln!(
+        md,
+        "## What limits path + gated\n\npaper-fig5 with path + gated, the same seeds, removing one source of \
+         error after another (mean over seeds).\n"
+    );
+    let _ = write!(
+        md,
+        "| variant | zigzag RMS (mm) | turn reversals (/m) | path deviation max, concave corners (mm) | path deviation RMS (mm) |\n|---|---|---|---|---|\n"
+    );
+    let mut variants: Vec<(&str, &[RunResult])> = vec![("as shipped (default noise)", c.fig5[3].as_slice())];
+    variants.extend(LIMITS.iter().map(|l| l.0).zip(c.limits.iter().map(Vec::as_slice)));
+    for (label, runs) in variants {
+        let m = |key: &str, scale: f64| mean(&vals(runs, "follower", key)) * scale;
+        let _ = writeln!(
+            md,
+            "| {label} | {:.2} | {:.2} | {:.1} | {:.1} |",
+            m("zigzag_rms_m", 1e3),
+            m("turn_reversals_per_m", 1.0),
+            m("concave_path_deviation_max_m", 1e3),
+            m("path_deviation_rms_m", 1e3)
+        );
+    }
+    let _ = writeln!(md);
     // targets
     let paper_zig = mean(&vals(&c.fig5[0], "follower", "zigzag_rms_m"));
     let pg = &c.fig5[3];
