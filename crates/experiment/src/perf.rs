@@ -151,7 +151,9 @@ pub fn write_performance_report(
     );
     let sizes: [(usize, f64); 6] =
         [(1, 600.0), (10, 600.0), (100, 600.0), (1000, 60.0), (10_000, 20.0), (100_000, 4.0)];
-    let mut at_1000 = 0.0;
+    // every whole-process run of N = 1000, 60 s, one thread (this table and the
+    // Threads table measure that configuration): robot-steps/s
+    let mut at_1000_runs: Vec<f64> = Vec::new();
     let mut rss_100k = 0u64;
     // all sizes in turn, round after round, so that a drift of the machine's speed
     // touches them alike
@@ -167,7 +169,7 @@ pub fn write_performance_report(
         let rs = (n as u64 * steps) as f64 / wall;
         let ns = 1e9 / rs;
         if n == 1000 {
-            at_1000 = rs;
+            at_1000_runs.extend(samples.iter().map(|s| (n as u64 * s.steps) as f64 / s.wall_s));
         }
         if n == 100_000 {
             rss_100k = rss;
@@ -234,6 +236,9 @@ pub fn write_performance_report(
         let pair = SwarmCase { processes: 2, ..one };
         let rounds = measure_rounds(measure, &[one, two, pair], runs)?;
         let work = (n as u64 * rounds[0][0].steps) as f64;
+        if n == 1000 {
+            at_1000_runs.extend(rounds[0].iter().map(|s| work / s.wall_s));
+        }
         let rate = |k: usize| work / median(&rounds[k].iter().map(|s| s.wall_s).collect::<Vec<_>>());
         let speedup = paired_ratio(&rounds[0], work, &rounds[1], work);
         let ceiling = paired_ratio(&rounds[0], work, &rounds[2], 2.0 * work);
@@ -282,6 +287,7 @@ pub fn write_performance_report(
     );
     // targets
     let per_robot = rss_100k as f64 / 100_000.0;
+    let at_1000 = median(&at_1000_runs);
     let sp = speedups.iter().copied().fold(f64::INFINITY, f64::min);
     let row = |name: &str, target: &str, got: String, met: bool| {
         format!("| {name} | {target} | {got} | {} |\n", if met { "met" } else { "**missed**" })
@@ -290,7 +296,12 @@ pub fn write_performance_report(
     md.push_str(&row(
         "single-threaded, N = 1000",
         ">= 1.5M robot-steps/s",
-        format!("{:.2}M ({:.0}% of the target)", at_1000 / 1e6, at_1000 / 1.5e6 * 100.0),
+        format!(
+            "{:.2}M ({:.0}% of the target; median of the {} runs of this configuration in the two tables above)",
+            at_1000 / 1e6,
+            at_1000 / 1.5e6 * 100.0,
+            at_1000_runs.len()
+        ),
         at_1000 >= 1.5e6,
     ));
     let ceiling = ceilings.iter().copied().fold(f64::INFINITY, f64::min);
