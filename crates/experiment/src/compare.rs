@@ -113,6 +113,14 @@ fn vals(runs: &[RunResult], robot: &str, key: &str) -> Vec<f64> {
     runs.iter().map(|r| r.metric(robot, key).unwrap_or(f64::NAN)).collect()
 }
 
+/// The fewest laps any robot made in any of the runs.
+fn smallest_laps(runs: &[RunResult]) -> f64 {
+    runs.iter()
+        .flat_map(|r| r.summary["robots"].as_object().into_iter().flat_map(|m| m.values()))
+        .filter_map(|v| v.get("laps").and_then(|x| x.as_f64()))
+        .fold(f64::INFINITY, f64::min)
+}
+
 fn convoy_value(r: &RunResult, key: &str) -> f64 {
     r.summary.get("convoy").and_then(|c| c.get(key)).and_then(|v| v.as_f64()).unwrap_or(f64::NAN)
 }
@@ -191,7 +199,7 @@ pub fn write_comparison(
     // convoys
     let _ = writeln!(
         md,
-        "\n## Convoys (path + gated, convoy-10.toml truncated to N robots)\n\n| N | string gain, path deviation | string gain, spacing | contacts (largest) | leader laps (smallest) |\n|---|---|---|---|---|"
+        "\n## Convoys (path + gated, convoy-10.toml truncated to N robots)\n\n| N | string gain, path deviation | string gain, spacing | contacts (largest) | laps (smallest, any robot) |\n|---|---|---|---|---|"
     );
     let mut gd = Vec::new();
     let mut gs = Vec::new();
@@ -203,7 +211,7 @@ pub fn write_comparison(
             .flat_map(|r| r.summary["robots"].as_object().into_iter().flat_map(|m| m.values()))
             .filter_map(|v| v.get("contacts").and_then(|x| x.as_f64()))
             .fold(0.0, f64::max);
-        let laps = runs.iter().filter_map(|r| r.metric("r0", "laps")).fold(f64::INFINITY, f64::min);
+        let laps = smallest_laps(runs);
         let g =
             |v: f64| if v.is_finite() { format!("{v:.2}") } else { "- (no follower of a follower)".into() };
         let _ = writeln!(md, "| {n} | {} | {} | {contacts} | {laps:.2} |", g(mean(&d)), g(mean(&s)));
@@ -282,6 +290,8 @@ pub fn write_comparison(
             d <= 1.0 && s <= 1.0,
         ));
         checks.push((format!("convoy-{n}: contacts 0 (largest {contacts})"), contacts == 0.0));
+        let laps = smallest_laps(runs);
+        checks.push((format!("convoy-{n}: every robot completes a lap (fewest {laps:.2})"), laps >= 1.0));
     }
     let _ = writeln!(md, "## Targets (issue #5)\n\n| target | met |\n|---|---|");
     for (t, ok) in &checks {

@@ -224,6 +224,22 @@ struct RobotAcc {
     min_clearance: f64,
     wall: Option<WallAcc>,
     follow: Option<FollowAcc>,
+    /// A follower's progress along the wall contour nearest its start, for its laps.
+    lap: Option<LapAcc>,
+}
+
+/// Progress along a contour (arc length, m, signed).
+#[derive(Debug, Clone)]
+struct LapAcc {
+    contour: Contour,
+    last_s: f64,
+    progress: f64,
+}
+
+impl LapAcc {
+    fn laps(&self) -> f64 {
+        if self.contour.loop_len() > 0.0 { self.progress.abs() / self.contour.loop_len() } else { 0.0 }
+    }
 }
 
 /// All metrics of a run.
@@ -294,7 +310,18 @@ impl Metrics {
                     zone_m: CORNER_ZONE_M + chain_offset(world, roles, i),
                     ..Default::default()
                 });
-                RobotAcc { role: *role, min_clearance: f64::INFINITY, wall, follow }
+                let lap = matches!(role, Role::Follower { .. })
+                    .then(|| {
+                        let p = r.pose.position();
+                        contours.iter().min_by(|a, b| a.project(p).0.total_cmp(&b.project(p).0)).cloned()
+                    })
+                    .flatten()
+                    .map(|contour| LapAcc {
+                        last_s: contour.project(r.pose.position()).1,
+                        contour,
+                        progress: 0.0,
+                    });
+                RobotAcc { role: *role, min_clearance: f64::INFINITY, wall, follow, lap }
             })
             .collect();
         let mut trails = vec![Vec::new(); world.robots.len()];
@@ -366,6 +393,11 @@ impl Metrics {
                     }
                 }
                 Role::Follower { target, distance_m } => {
+                    if let Some(lap) = self.robots[i].lap.as_mut() {
+                        let s = lap.contour.project(p).1;
+                        lap.progress += lap.contour.delta(lap.last_s, s);
+                        lap.last_s = s;
+                    }
                     let tp = states[target].pose.position();
                     let trail = recent(&self.trails[target]);
                     let dev = polyline_distance(trail, p);
@@ -500,6 +532,9 @@ impl Metrics {
                 m.insert("wall_distance_error_max_m".into(), json!(w.err.max()));
                 m.insert("straight_wall_distance_error_rms_m".into(), json!(w.straight.rms()));
                 m.insert("straight_wall_distance_error_max_m".into(), json!(w.straight.max()));
+            }
+            if let Some(lap) = &acc.lap {
+                m.insert("laps".into(), json!(lap.laps()));
             }
             if let Some(f) = &acc.follow {
                 let steps = f.steps.max(1) as f64;

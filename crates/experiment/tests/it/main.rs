@@ -1,6 +1,7 @@
 //! Scenario tests: the shipped paper scenarios reproduce the paper's findings.
 //! One integration-test binary for the crate (fast links on small machines).
 
+mod convoy;
 mod own_arenas;
 mod paper;
 mod sweep;
