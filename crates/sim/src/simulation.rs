@@ -459,12 +459,12 @@ impl Simulation {
 
     fn step_inner(&mut self) {
         let dt = self.dt_s;
+        // 1. index the bodies where they are at the start of the step
         self.bodies.rebuild(self.poses.iter().map(|p| p.position()), &self.radii);
         let rp = self.rab.params();
         if rp.enabled && rp.reflections && rp.body_reflectivity > 0.0 {
             self.bodies.index_close(crate::rab::CLOSE_M);
         }
-        // 1. sense and decide, from the state at the start of the step
         let ctx = SenseCtx {
             ir: &self.ir,
             rab: &self.rab,
@@ -475,18 +475,15 @@ impl Simulation {
         };
         let pool = self.pool.clone();
         let pool = &pool;
-        // 2. plan every move against the start-of-step positions (in the same parallel
-        // pass), find the robots whose swept discs meet another's, move the others,
-        // then re-plan the conflicting ones one by one in robot order against the
-        // positions so far
         let n = self.robots.len();
         let mut moves = std::mem::take(&mut self.moves);
         let mut conflict = std::mem::take(&mut self.conflict);
         moves.resize(n, Move::default());
         conflict.resize(n, Outcome::default());
         {
-            // built field by field (not `self.view()`): agents and states are borrowed
-            // mutably beside it
+            // 2. sense, decide and plan every move, from the state at the start of the
+            // step. The view is built field by field (not `self.view()`): agents and
+            // states are borrowed mutably beside it
             let view = WorldView {
                 robots: &self.robots,
                 walls: &self.walls,
