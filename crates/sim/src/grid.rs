@@ -129,47 +129,40 @@ impl Grid {
     pub fn rebuild(&mut self, boxes: impl Iterator<Item = (Vec2, Vec2)> + Clone) {
         let shape = self.shape;
         self.ranges.clear();
-        self.counts.iter_mut().for_each(|c| *c = 0);
-        for (lo, hi) in boxes {
-            let r = shape.range(lo, hi);
-            for y in r.y0..=r.y1 {
-                for x in r.x0..=r.x1 {
-                    self.counts[(y * shape.nx + x) as usize] += 1;
-                }
-            }
-            self.ranges.push(r);
-        }
-        let mut acc = 0u32;
-        for (i, c) in self.counts.iter().enumerate() {
-            self.starts[i] = acc;
-            acc += c;
-        }
-        self.starts[shape.len()] = acc;
-        self.items.resize(acc as usize, 0);
-        // fill, reusing counts as cursors
-        for (i, c) in self.counts.iter_mut().enumerate() {
-            *c = self.starts[i];
-        }
-        for (idx, r) in self.ranges.iter().enumerate() {
-            for y in r.y0..=r.y1 {
-                for x in r.x0..=r.x1 {
-                    let cell = (y * shape.nx + x) as usize;
-                    self.items[self.counts[cell] as usize] = idx as u32;
-                    self.counts[cell] += 1;
-                }
-            }
-        }
+        self.ranges.extend(boxes.map(|(lo, hi)| shape.range(lo, hi)));
+        self.index_ranges();
     }
 
     /// [`Self::rebuild`] for items that are points (each in one cell), in index order.
     pub fn rebuild_points(&mut self, points: impl Iterator<Item = Vec2> + Clone) {
         let shape = self.shape;
         self.ranges.clear();
-        self.counts.iter_mut().for_each(|c| *c = 0);
-        for p in points {
+        self.ranges.extend(points.map(|p| {
             let (x, y) = (shape.col(p.x), shape.row(p.y));
-            self.counts[(y * shape.nx + x) as usize] += 1;
-            self.ranges.push(CellRange { x0: x, y0: y, x1: x, y1: y });
+            CellRange { x0: x, y0: y, x1: x, y1: y }
+        }));
+        self.index_ranges();
+    }
+
+    /// Buckets the items of `ranges` by cell (counting sort: counts, offsets, fill).
+    fn index_ranges(&mut self) {
+        let nx = self.shape.nx;
+        // `f` for each cell of `r`; a point's range is one cell, the common case
+        let for_cells = |r: &CellRange, f: &mut dyn FnMut(usize)| {
+            if r.x0 == r.x1 && r.y0 == r.y1 {
+                f((r.y0 * nx + r.x0) as usize);
+                return;
+            }
+            for y in r.y0..=r.y1 {
+                for x in r.x0..=r.x1 {
+                    f((y * nx + x) as usize);
+                }
+            }
+        };
+        self.counts.iter_mut().for_each(|c| *c = 0);
+        let counts = &mut self.counts;
+        for r in &self.ranges {
+            for_cells(r, &mut |cell| counts[cell] += 1);
         }
         let mut acc = 0u32;
         for (start, c) in self.starts.iter_mut().zip(self.counts.iter_mut()) {
@@ -177,12 +170,14 @@ impl Grid {
             acc += *c;
             *c = *start; // now the cell's fill cursor
         }
-        self.starts[shape.len()] = acc;
+        self.starts[self.shape.len()] = acc;
         self.items.resize(acc as usize, 0);
+        let (items, counts) = (&mut self.items, &mut self.counts);
         for (idx, r) in self.ranges.iter().enumerate() {
-            let cell = (r.y0 * shape.nx + r.x0) as usize;
-            self.items[self.counts[cell] as usize] = idx as u32;
-            self.counts[cell] += 1;
+            for_cells(r, &mut |cell| {
+                items[counts[cell] as usize] = idx as u32;
+                counts[cell] += 1;
+            });
         }
     }
 

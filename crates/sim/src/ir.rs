@@ -182,13 +182,11 @@ impl IrScratch {
         self.sin_cos = pose.theta.sin_cos();
         let c = pose.position();
         let h = Vec2::new(reach, reach);
-        if !walls.none_within(c, reach) {
-            walls.near(c - h, c + h, |_, s| {
-                if s.distance(c) <= reach {
-                    self.segments.push(*s);
-                }
-            });
-        }
+        walls.near(c - h, c + h, |_, s| {
+            if s.distance(c) <= reach {
+                self.segments.push(*s);
+            }
+        });
         let hb = Vec2::new(body_reach, body_reach);
         bodies.near_discs(c - hb, c + hb, |j, centre, rad, _| {
             let r = body_reach + rad;

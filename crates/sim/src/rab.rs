@@ -185,13 +185,11 @@ impl RabScratch {
             let refl_thr2 = refl_thr2(k_refl, rad, dist);
             self.bodies.push(Neighbour { index: j, centre: c, radius: rad, dist, refl_thr2, slot });
         });
-        if !walls.none_within(r, range) {
-            walls.near(r - h, r + h, |k, seg| {
-                if seg.distance(r) <= range {
-                    self.segments.push((k, *seg));
-                }
-            });
-        }
+        walls.near(r - h, r + h, |k, seg| {
+            if seg.distance(r) <= range {
+                self.segments.push((k, *seg));
+            }
+        });
         // the direction index: each body's bins, counted, then filled
         self.spans.clear();
         let mut count = [0u32; BINS];

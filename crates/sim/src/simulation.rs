@@ -668,18 +668,15 @@ impl WorldView<'_> {
         let lo = Vec2::new(a.x.min(b.x), a.y.min(b.y)) - Vec2::new(m, m);
         let hi = Vec2::new(a.x.max(b.x), a.y.max(b.y)) + Vec2::new(m, m);
         let mut best: Option<(f64, Vec2, Contact)> = None;
-        // every point the disc sweeps lies within `m` of `a`
-        if !self.walls.none_within(a, m) {
-            self.walls.near(lo, hi, |k, s| {
-                if let Some(t) = sweep_disc_segment(a, b, rad, s)
-                    && best.is_none_or(|bb| t < bb.0)
-                {
-                    let p = a + (b - a) * t;
-                    let normal = (p - s.closest_point(p).0).normalized();
-                    best = Some((t, normal, Contact::Wall(self.walls.id(k))));
-                }
-            });
-        }
+        self.walls.near(lo, hi, |k, s| {
+            if let Some(t) = sweep_disc_segment(a, b, rad, s)
+                && best.is_none_or(|bb| t < bb.0)
+            {
+                let p = a + (b - a) * t;
+                let normal = (p - s.closest_point(p).0).normalized();
+                best = Some((t, normal, Contact::Wall(self.walls.id(k))));
+            }
+        });
         // other robots: the grid holds start-of-step positions; robots move at most
         // a few mm per step, so widen the query by the largest possible move
         let slack = self.max_step_m;

@@ -98,8 +98,15 @@ impl Walls {
     /// from any wall.
     #[inline]
     pub fn none_within(&self, p: Vec2, r: f64) -> bool {
+        self.none_within_sq(p, r * r)
+    }
+
+    /// [`Self::none_within`] for a squared radius `r2` (m^2).
+    #[inline]
+    fn none_within_sq(&self, p: Vec2, r2: f64) -> bool {
         let k = self.free[self.grid.shape().cell_of(p) as usize];
-        k > 1 && f64::from(k - 1) * self.grid.shape().cell_m > r
+        let free = f64::from(k.max(1) - 1) * self.grid.shape().cell_m;
+        k > 1 && free * free > r2
     }
 
     /// All segments.
@@ -117,9 +124,15 @@ impl Walls {
         (self.lo, self.hi)
     }
 
-    /// Calls `f(index, segment)` for each segment whose box overlaps `[lo, hi]`.
+    /// Calls `f(index, segment)` for segments whose boxes overlap `[lo, hi]`: every
+    /// segment that has a point in the box (others may come too), or none when the
+    /// distance map shows no wall near the box ([`Self::none_within`]), as for a robot
+    /// in the open.
     #[inline]
     pub fn near(&self, lo: Vec2, hi: Vec2, mut f: impl FnMut(u32, &Segment)) {
+        if self.none_within_sq((lo + hi) * 0.5, ((hi - lo) * 0.5).norm2()) {
+            return;
+        }
         self.grid.query(lo, hi, |i| f(i, &self.segments[i as usize]));
     }
 
@@ -144,8 +157,8 @@ impl Walls {
         let lo = Vec2::new(p.x.min(q.x), p.y.min(q.y));
         let hi = Vec2::new(p.x.max(q.x), p.y.max(q.y));
         let mut hit = false;
-        self.grid.query(lo, hi, |i| {
-            if !hit && Some(i) != skip_a && Some(i) != skip_b && self.segments[i as usize].intersects(p, q) {
+        self.near(lo, hi, |i, s| {
+            if !hit && Some(i) != skip_a && Some(i) != skip_b && s.intersects(p, q) {
                 hit = true;
             }
         });
@@ -154,9 +167,6 @@ impl Walls {
 
     /// Distance from `p` to the nearest wall point within `max_d` (or `max_d`).
     pub fn clearance(&self, p: Vec2, max_d: f64) -> f64 {
-        if self.none_within(p, max_d) {
-            return max_d;
-        }
         let r = Vec2::new(max_d, max_d);
         let mut best = max_d;
         self.near(p - r, p + r, |_, s| best = best.min(s.distance(p)));
@@ -170,9 +180,6 @@ impl Walls {
     /// Calls `f(point, distance, segment)` with the segment the point lies on (for a
     /// vertex, the segment it starts or, at an open end, ends).
     pub fn returns(&self, p: Vec2, max_d: f64, mut f: impl FnMut(Vec2, f64, u32)) {
-        if self.none_within(p, max_d) {
-            return;
-        }
         let r = Vec2::new(max_d, max_d);
         self.near(p - r, p + r, |i, s| {
             let (c, t) = s.closest_point(p);
