@@ -113,12 +113,21 @@ fn vals(runs: &[RunResult], robot: &str, key: &str) -> Vec<f64> {
     runs.iter().map(|r| r.metric(robot, key).unwrap_or(f64::NAN)).collect()
 }
 
-/// The fewest laps any robot made in any of the runs.
-fn smallest_laps(runs: &[RunResult]) -> f64 {
+/// A metric of every robot (that has it) in every run.
+fn every_robot<'a>(runs: &'a [RunResult], key: &'a str) -> impl Iterator<Item = f64> + 'a {
     runs.iter()
         .flat_map(|r| r.summary["robots"].as_object().into_iter().flat_map(|m| m.values()))
-        .filter_map(|v| v.get("laps").and_then(|x| x.as_f64()))
-        .fold(f64::INFINITY, f64::min)
+        .filter_map(move |v| v.get(key).and_then(|x| x.as_f64()))
+}
+
+/// The fewest laps any robot made in any of the runs.
+fn smallest_laps(runs: &[RunResult]) -> f64 {
+    every_robot(runs, "laps").fold(f64::INFINITY, f64::min)
+}
+
+/// The most contacts any robot had in any of the runs.
+fn most_contacts(runs: &[RunResult]) -> f64 {
+    every_robot(runs, "contacts").fold(0.0, f64::max)
 }
 
 fn convoy_value(r: &RunResult, key: &str) -> f64 {
@@ -206,11 +215,7 @@ pub fn write_comparison(
     for (n, runs) in &c.convoys {
         let d: Vec<f64> = runs.iter().map(|r| convoy_value(r, "string_gain_path_deviation")).collect();
         let s: Vec<f64> = runs.iter().map(|r| convoy_value(r, "string_gain_spacing")).collect();
-        let contacts = runs
-            .iter()
-            .flat_map(|r| r.summary["robots"].as_object().into_iter().flat_map(|m| m.values()))
-            .filter_map(|v| v.get("contacts").and_then(|x| x.as_f64()))
-            .fold(0.0, f64::max);
+        let contacts = most_contacts(runs);
         let laps = smallest_laps(runs);
         let g =
             |v: f64| if v.is_finite() { format!("{v:.2}") } else { "- (no follower of a follower)".into() };
@@ -280,11 +285,7 @@ pub fn write_comparison(
     if let Some((n, runs)) = c.convoys.iter().find(|(n, _)| *n == 10) {
         let d = runs.iter().map(|r| convoy_value(r, "string_gain_path_deviation")).fold(0.0, f64::max);
         let s = runs.iter().map(|r| convoy_value(r, "string_gain_spacing")).fold(0.0, f64::max);
-        let contacts = runs
-            .iter()
-            .flat_map(|r| r.summary["robots"].as_object().into_iter().flat_map(|m| m.values()))
-            .filter_map(|v| v.get("contacts").and_then(|x| x.as_f64()))
-            .fold(0.0, f64::max);
+        let contacts = most_contacts(runs);
         checks.push((
             format!("convoy-{n}: both string gains <= 1 (largest {d:.2}, {s:.2})"),
             d <= 1.0 && s <= 1.0,

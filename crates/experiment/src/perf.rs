@@ -53,9 +53,8 @@ pub const PEERS: [(usize, f64, f64); 4] =
 /// Median of `runs` measurements: (wall s, steps, peak RSS).
 fn measure_median(measure: &Measure<'_>, case: &SwarmCase, runs: usize) -> Result<(f64, u64, u64), String> {
     let samples = &measure_rounds(measure, std::slice::from_ref(case), runs)?[0];
-    let walls: Vec<f64> = samples.iter().map(|s| s.wall_s).collect();
     let rss = samples.iter().map(|s| s.peak_rss_bytes).max().unwrap_or(0);
-    Ok((median(&walls), samples.last().map_or(0, |s| s.steps), rss))
+    Ok((median_wall(samples), samples.last().map_or(0, |s| s.steps), rss))
 }
 
 /// Measures several cases in turn, `runs` rounds of one run each, so that a drift
@@ -72,6 +71,11 @@ fn measure_rounds(
         }
     }
     Ok(out)
+}
+
+/// Median wall time of some samples, s.
+fn median_wall(samples: &[SwarmSample]) -> f64 {
+    median(&samples.iter().map(|s| s.wall_s).collect::<Vec<_>>())
 }
 
 /// Median over rounds of `work(b) / wall(b)` against `work(a) / wall(a)`: how many
@@ -163,7 +167,7 @@ pub fn write_performance_report(
         .collect();
     let rounds = measure_rounds(measure, &cases, runs)?;
     for (&(n, secs), samples) in sizes.iter().zip(&rounds) {
-        let wall = median(&samples.iter().map(|s| s.wall_s).collect::<Vec<_>>());
+        let wall = median_wall(samples);
         let steps = samples[0].steps;
         let rss = samples.iter().map(|s| s.peak_rss_bytes).max().unwrap_or(0);
         let rs = (n as u64 * steps) as f64 / wall;
@@ -212,7 +216,7 @@ pub fn write_performance_report(
         .collect();
     let rounds = measure_rounds(measure, &cases, runs.min(3))?;
     for (&n, samples) in flat_sizes.iter().zip(&rounds) {
-        let wall = median(&samples.iter().map(|s| s.wall_s).collect::<Vec<_>>());
+        let wall = median_wall(samples);
         let ns = wall * 1e9 / (n as u64 * samples[0].steps) as f64;
         ns_per.push(ns);
         let _ = writeln!(md, "| {n} | {ns:.0} |");
@@ -239,7 +243,7 @@ pub fn write_performance_report(
         if n == 1000 {
             at_1000_runs.extend(rounds[0].iter().map(|s| work / s.wall_s));
         }
-        let rate = |k: usize| work / median(&rounds[k].iter().map(|s| s.wall_s).collect::<Vec<_>>());
+        let rate = |k: usize| work / median_wall(&rounds[k]);
         let speedup = paired_ratio(&rounds[0], work, &rounds[1], work);
         let ceiling = paired_ratio(&rounds[0], work, &rounds[2], 2.0 * work);
         let _ = writeln!(md, "| {n} | 1 | {:.0}k | 1.00x | |", rate(0) / 1e3);
@@ -256,10 +260,7 @@ pub fn write_performance_report(
     let case_ir = SwarmCase { robots: 1000, sim_seconds: 20.0, threads: 1, rab: false, processes: 1 };
     let case_rab = SwarmCase { rab: true, ..case_ir };
     let rounds = measure_rounds(measure, &[case_ir, case_rab], runs)?;
-    let ns = |k: usize| {
-        let walls: Vec<f64> = rounds[k].iter().map(|s| s.wall_s).collect();
-        median(&walls) * 1e9 / (1000 * rounds[k][0].steps) as f64
-    };
+    let ns = |k: usize| median_wall(&rounds[k]) * 1e9 / (1000 * rounds[k][0].steps) as f64;
     let (ns_ir, ns_rab) = (ns(0), ns(1));
     let messages = rounds[1][0].messages_per_robot_step;
     // the cost ratio, paired within rounds
