@@ -21,12 +21,15 @@ pub struct Trail {
     min_step_m: f64,
     /// Index (from the oldest point) of the segment the follower was last projected on.
     cursor: usize,
+    /// Points before this index are final; the rest (the tail) are replaced by
+    /// [`Trail::reset_tail`] when newer estimates of them arrive.
+    committed: usize,
 }
 
 impl Trail {
     /// An empty trail.
     pub fn new(min_step_m: f64) -> Self {
-        Trail { pts: [(0.0, 0.0); TRAIL_CAPACITY], start: 0, len: 0, min_step_m, cursor: 0 }
+        Trail { pts: [(0.0, 0.0); TRAIL_CAPACITY], start: 0, len: 0, min_step_m, cursor: 0, committed: 0 }
     }
 
     /// Number of points.
@@ -49,6 +52,18 @@ impl Trail {
         self.len = 0;
         self.start = 0;
         self.cursor = 0;
+        self.committed = 0;
+    }
+
+    /// Makes every point so far final.
+    pub fn commit(&mut self) {
+        self.committed = self.len;
+    }
+
+    /// Drops the points pushed since the last [`Trail::commit`].
+    pub fn reset_tail(&mut self) {
+        self.len = self.committed;
+        self.cursor = self.cursor.min(self.len.saturating_sub(2));
     }
 
     /// Appends a point if it is far enough from the last one.
@@ -63,6 +78,7 @@ impl Trail {
             self.start = (self.start + 1) % TRAIL_CAPACITY;
             self.len -= 1;
             self.cursor = self.cursor.saturating_sub(1);
+            self.committed = self.committed.saturating_sub(1);
         }
         let i = (self.start + self.len) % TRAIL_CAPACITY;
         self.pts[i] = p;
@@ -159,6 +175,32 @@ mod tests {
         let a = t.ahead(k, c, 0.03).unwrap();
         assert!((a.0 - 0.08).abs() < 1e-12);
         assert!(t.ahead(k, c, 1.0).is_none());
+    }
+
+    #[test]
+    fn the_tail_is_replaced_the_committed_part_kept() {
+        let mut t = Trail::new(0.0);
+        for k in 0..5 {
+            t.push((k as f64, 0.0));
+        }
+        t.commit();
+        t.push((5.0, 1.0));
+        t.push((6.0, 1.0));
+        assert_eq!(t.len(), 7);
+        t.reset_tail();
+        assert_eq!(t.len(), 5);
+        t.push((5.0, 0.0));
+        assert_eq!(t.get(5), (5.0, 0.0));
+        // the ring dropping its oldest point keeps the committed part's end
+        let mut t = Trail::new(0.0);
+        for k in 0..TRAIL_CAPACITY {
+            t.push((k as f64, 0.0));
+        }
+        t.commit();
+        t.push((1e3, 0.0));
+        t.reset_tail();
+        assert_eq!(t.len(), TRAIL_CAPACITY - 1);
+        assert_eq!(t.get(t.len() - 1), ((TRAIL_CAPACITY - 1) as f64, 0.0));
     }
 
     #[test]

@@ -132,6 +132,20 @@ impl Default for TrackParams {
     }
 }
 
+/// A path follower yields to (waits for) an IR obstacle that is its own target: the
+/// target estimated closer than `D` plus this, m ...
+const YIELD_MARGIN_M: f64 = 0.02;
+/// ... and within this bearing of straight ahead, rad (the front sensors' field).
+const YIELD_BEARING_RAD: f64 = 1.2;
+/// Longest wait for a target seen as an obstacle before avoiding it anyway, s.
+const YIELD_MAX_S: f64 = 1.0;
+
+/// A path follower waiting for its target backs away from it when the target comes
+/// nearer faster than this, m/s, ...
+const BACK_OFF_CLOSING_M_S: f64 = 0.02;
+/// ... at this speed, m/s, if its rear IR sensors (ps3, ps4) see nothing.
+const BACK_OFF_SPEED_M_S: f64 = 0.03;
+
 /// Spacing of the points a path follower remembers, m.
 const TRAIL_STEP_M: f64 = 0.01;
 
@@ -177,6 +191,10 @@ pub struct Track {
     applied: WheelCommand,
     tracker: Tracker,
     trail: Trail,
+    /// how long the follower has been waiting for its target ahead, s
+    yield_s: f64,
+    /// path mode: the way it is turning away from an obstacle, until clear
+    avoiding: Option<Avoid>,
 }
 
 impl Track {
@@ -192,6 +210,8 @@ impl Track {
             applied: WheelCommand::default(),
             tracker: Tracker::new(params.target, params.tracker),
             trail: Trail::new(TRAIL_STEP_M),
+            yield_s: 0.0,
+            avoiding: None,
         }
     }
 
@@ -203,6 +223,11 @@ impl Track {
     /// The follower's own pose by dead reckoning (its odometry frame).
     pub fn odometry(&self) -> OdomPose {
         self.odom
+    }
+
+    /// The target tracker (its estimate is in the odometry frame).
+    pub fn tracker(&self) -> &Tracker {
+        &self.tracker
     }
 
     /// Path mode: the remembered path of the target, in the odometry frame.
@@ -287,6 +312,13 @@ impl Track {
         }
     }
 
+    /// How fast the tracked target comes nearer, m/s (negative: going away).
+    fn closing_speed(&self) -> f64 {
+        let (t, (vx, vy)) = (self.tracker.position(), self.tracker.velocity());
+        let (dx, dy) = (t.0 - self.odom.x, t.1 - self.odom.y);
+        -(dx * vx + dy * vy) / libm::hypot(dx, dy).max(1e-6)
+    }
+
     /// Path mode: wheel speeds that follow the remembered path, holding `D` along it.
     fn follow_path(&mut self, target: (f64, f64), lag: usize) -> (f64, f64) {
         let p = self.params;
@@ -333,8 +365,34 @@ impl Track {
     fn decide(&mut self, readings: &Readings<'_>, seen: Seen, elapsed: f64) -> Decision {
         let p = self.params;
         if let Some(a) = obstacle(&readings.ir_raw, p.ir_threshold) {
+            // a path follower that sees its own target ahead, closer than D, waits
+            // for it instead of turning away from the path
+            if p.mode == TrackMode::Path
+                && let Some((b, r, _, _)) = seen
+                && r < p.distance_m + YIELD_MARGIN_M
+                && b.abs() < YIELD_BEARING_RAD
+                && self.yield_s < YIELD_MAX_S
+            {
+                self.yield_s += readings.dt_s;
+                self.last_command = None;
+                let rear_clear = readings.ir_raw[3].max(readings.ir_raw[4]) <= p.ir_threshold;
+                let back = if rear_clear && self.closing_speed() > BACK_OFF_CLOSING_M_S {
+                    // it comes toward the follower (turning back, or out of an acute
+                    // corner whose exit passes near its entry): give way, straight back
+                    -BACK_OFF_SPEED_M_S / p.wheel_radius_m
+                } else {
+                    0.0
+                };
+                let wheels = WheelCommand { left_rad_s: back, right_rad_s: back };
+                return Decision { wheels, mode: Mode::Avoiding, steered_to: None };
+            }
+            self.yield_s = 0.0;
             self.last = None;
             self.last_command = None;
+            // a path follower keeps the side it chose until it is clear: between two
+            // walls (an acute corner) the stronger side alternates and Fig. 3 would
+            // dither in place for ever
+            let a = if p.mode == TrackMode::Path { *self.avoiding.get_or_insert(a) } else { a };
             let t = match a {
                 Avoid::TurnLeft => p.avoid_turn_rad_s,
                 Avoid::TurnRight => -p.avoid_turn_rad_s,
@@ -345,6 +403,8 @@ impl Track {
                 steered_to: None,
             };
         }
+        self.yield_s = 0.0;
+        self.avoiding = None;
         match seen {
             Some((b, r, pos, used)) => {
                 let (l, rr) = match p.mode {
@@ -402,8 +462,25 @@ impl Controller for Track {
                     if used.is_some() {
                         self.trail.push(pos);
                     }
-                } else if let Some(q) = self.tracker.smoothed(lag) {
-                    self.trail.push(q);
+                } else {
+                    // the point `lag` periods old becomes final; the younger ones are
+                    // re-estimated from every detection since, each period
+                    self.trail.reset_tail();
+                    let mut hist = [(0.0, 0.0); HISTORY];
+                    let mut n = 0;
+                    self.tracker.smoothed_history(|k, q| {
+                        if k <= lag {
+                            hist[k] = q;
+                            n = n.max(k + 1);
+                        }
+                    });
+                    if n > lag {
+                        self.trail.push(hist[lag]);
+                        self.trail.commit();
+                    }
+                    for &q in hist[..n.min(lag)].iter().rev() {
+                        self.trail.push(q);
+                    }
                 }
             }
         } else {
@@ -563,6 +640,55 @@ mod path_tests {
         }
         let d = f.step(&r);
         assert!(d.wheels.left_rad_s > 0.0 && d.wheels.right_rad_s > 0.0);
+    }
+
+    #[test]
+    fn path_mode_keeps_turning_one_way_between_two_walls() {
+        // in an acute corner the stronger side alternates: the paper's Fig. 3 turns
+        // back and forth, a path follower keeps the side it chose until it is clear
+        let mut f = Track::new(TrackParams { mode: TrackMode::Path, ..Default::default() });
+        let rab = [RabReading { bearing_rad: 2.5, range_m: 0.3, sender: 0 }];
+        let ir = |right: u16, left: u16| {
+            let mut v = [50u16; 8];
+            v[1] = right;
+            v[6] = left;
+            v
+        };
+        let step =
+            |f: &mut Track, v: [u16; 8]| f.step(&Readings { dt_s: 0.032, ir_raw: v, rab: &rab, self_id: 1 });
+        let first = step(&mut f, ir(400, 300)).wheels;
+        assert!(first.right_rad_s > first.left_rad_s, "turns left, away from the right");
+        let d = step(&mut f, ir(300, 400));
+        assert_eq!((d.mode, d.wheels), (Mode::Avoiding, first), "still turns left");
+        // clear: the next obstacle is judged afresh
+        step(&mut f, ir(50, 50));
+        let d = step(&mut f, ir(300, 400)).wheels;
+        assert!(d.right_rad_s < d.left_rad_s, "turns right");
+        // the paper's follower dithers
+        let mut p = Track::new(TrackParams::default());
+        let a = step(&mut p, ir(400, 300)).wheels;
+        let b = step(&mut p, ir(300, 400)).wheels;
+        assert!(a.right_rad_s > a.left_rad_s && b.right_rad_s < b.left_rad_s);
+    }
+
+    #[test]
+    fn path_mode_waits_for_its_target_seen_as_an_obstacle() {
+        // the target 8 cm ahead, close enough for the IR: a path follower waits
+        // rather than turning off its path; the paper's follower turns away
+        let rab = [RabReading { bearing_rad: 0.05, range_m: 0.08, sender: 0 }];
+        let mut ir = [50u16; 8];
+        ir[0] = 300;
+        let r = Readings { dt_s: 0.032, ir_raw: ir, rab: &rab, self_id: 1 };
+        let mut f = Track::new(TrackParams {
+            mode: TrackMode::Path,
+            mirror_filter: MirrorFilter::Gated,
+            ..Default::default()
+        });
+        let d = f.step(&r);
+        assert_eq!((d.mode, d.wheels), (Mode::Avoiding, WheelCommand::default()));
+        let mut p = Track::new(TrackParams::default());
+        let d = p.step(&r).wheels;
+        assert!(d.right_rad_s > d.left_rad_s);
     }
 
     #[test]

@@ -9,9 +9,22 @@
 //! dropped; when the direct path is blocked (round a convex corner only the mirror
 //! may arrive) the tracker coasts on its prediction instead of chasing the mirror.
 //!
-//! Association works in the board's own terms: bearing is accurate (a few degrees),
-//! range from intensity is poor (tens of percent), so the gate is
-//! `d^2 = (db / sigma_b)^2 + (ln(r / r_pred) / sigma_lnr)^2`.
+//! Association and update work in the board's own terms: bearing is accurate (a
+//! few degrees), range from intensity is poor (tens of percent, lognormal), so a
+//! detection is measured as `(bearing, ln range)` with Gaussian errors
+//! `(sigma_b, sigma_lnr)` (an extended Kalman update), and the gate is the squared
+//! Mahalanobis distance in those terms with the innovation covariance
+//! `S = H P H' + R`: it widens while the track is uncertain.
+//!
+//! Which copy to follow, among those the gate admits and the walls do not explain,
+//! is the nearest: a reflection travels farther (the paper's section 4.4 rule,
+//! applied only where it is safe). A copy reading nearer than the track is never
+//! taken for the track's mirror.
+//!
+//! At a corner the target turns away from the constant-velocity prediction and
+//! the bearing innovations stay on one side: the tracker then raises its
+//! acceleration noise (a simple manoeuvre detector) so it keeps up rather than
+//! losing the target out of its gate.
 
 use crate::math::{atan2, cos, sin, sqrt, wrap_angle};
 use crate::{RabReading, RobotId};
@@ -97,7 +110,7 @@ pub struct TrackUpdate {
 }
 
 /// Most periods the smoother remembers ([`Tracker::smoothed`]).
-pub const HISTORY: usize = 40;
+pub const HISTORY: usize = 64;
 
 /// One period of the filter, as the fixed-lag smoother needs it.
 #[derive(Debug, Clone, Copy, Default)]
@@ -123,6 +136,10 @@ pub struct Tracker {
     initialised: bool,
     since_update_s: f64,
     restarted: bool,
+    /// Smoothed signed bearing innovation of the nearest copy, in standard
+    /// deviations: a target turning away from the constant-velocity prediction
+    /// keeps it on one side.
+    manoeuvre: f64,
     /// This period's prediction (the smoother's `xp`, `pp`) and its `dt`.
     pred: ([f64; 4], [[f64; 4]; 4], f64),
     /// The last periods, oldest first, in a ring.
@@ -130,6 +147,23 @@ pub struct Tracker {
     hist_start: usize,
     hist_len: usize,
 }
+
+/// A manoeuvre is declared when the smoothed bearing innovation of the nearest copy
+/// exceeds this many standard deviations ...
+const MANOEUVRE_THRESHOLD: f64 = 1.5;
+/// ... and the constant-velocity model's acceleration noise is then this many times
+/// larger, so the track keeps up with a target turning at a corner.
+const MANOEUVRE_ACCEL_SCALE: f64 = 4.0;
+/// Weight of the newest bearing innovation in the smoothed one (about 3 periods).
+const MANOEUVRE_GAIN: f64 = 0.3;
+
+/// An own return along the target's bearing nearer than the target's estimated
+/// range plus this is taken for the target's body, m (a wall behind the target is
+/// at least a body diameter farther).
+const BODY_RETURN_MARGIN_M: f64 = 0.04;
+
+/// The measurement matrix of a position measured in the plane.
+const PLANE: [[f64; 4]; 2] = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]];
 
 /// Most wall returns considered for mirror prediction.
 const MAX_WALLS: usize = 8;
@@ -149,6 +183,7 @@ impl Tracker {
             initialised: false,
             since_update_s: 0.0,
             restarted: false,
+            manoeuvre: 0.0,
             pred: ([0.0; 4], [[0.0; 4]; 4], 0.0),
             hist: [Epoch::default(); HISTORY],
             hist_start: 0,
@@ -184,13 +219,40 @@ impl Tracker {
         if lag >= self.hist_len {
             return None;
         }
+        let mut at_lag = None;
+        self.smooth_back(lag, |k, x| {
+            if k == lag {
+                at_lag = Some(x);
+            }
+        });
+        at_lag
+    }
+
+    /// Fixed-interval smoothing of the whole history: calls `f(lag, position)` for
+    /// every remembered period, newest (`lag` 0) first, each estimate given every
+    /// detection of the history. A path follower re-estimates the path ahead of it
+    /// this way each period, so a point keeps improving until it is remembered.
+    pub fn smoothed_history(&self, f: impl FnMut(usize, (f64, f64))) {
+        if self.hist_len > 0 {
+            self.smooth_back(self.hist_len - 1, f);
+        }
+    }
+
+    /// The Rauch-Tung-Striebel backward pass from the newest period to `lag` periods
+    /// back, reporting each smoothed position to `f(lag, position)`.
+    fn smooth_back(&self, lag: usize, mut f: impl FnMut(usize, (f64, f64))) {
         let at = |k: usize| &self.hist[(self.hist_start + k) % HISTORY];
         let newest = self.hist_len - 1;
         let mut xs = at(newest).xf;
+        f(0, (xs[0], xs[1]));
         for k in (newest - lag..newest).rev() {
             let (e, next) = (at(k), at(k + 1));
             let Some(inv) = inverse4(&next.pp) else {
-                return Some((e.xf[0], e.xf[1]));
+                // singular: fall back on the filtered estimates
+                for j in (newest - lag..=k).rev() {
+                    f(newest - j, (at(j).xf[0], at(j).xf[1]));
+                }
+                return;
             };
             // C = Pf F' Pp^-1
             let dt = next.dt;
@@ -207,8 +269,8 @@ impl Tracker {
                 *yi = (0..4).map(|j| inv[i][j] * d[j]).sum();
             }
             xs = core::array::from_fn(|i| e.xf[i] + (0..4).map(|j| pft[i][j] * y[j]).sum::<f64>());
+            f(newest - k, (xs[0], xs[1]));
         }
-        Some((xs[0], xs[1]))
     }
 
     /// Whether the track holds an estimate.
@@ -245,7 +307,8 @@ impl Tracker {
                 *v = if j < 2 { fp(i, j) + dt * fp(i, j + 2) } else { fp(i, j) };
             }
         }
-        let q = self.params.accel_sigma * self.params.accel_sigma;
+        let boost = if self.manoeuvre.abs() > MANOEUVRE_THRESHOLD { MANOEUVRE_ACCEL_SCALE } else { 1.0 };
+        let q = self.params.accel_sigma * self.params.accel_sigma * boost * boost;
         let (dt2, dt3, dt4) = (dt * dt, dt * dt * dt, dt * dt * dt * dt);
         for k in 0..2 {
             n[k][k] += q * dt4 / 4.0;
@@ -268,33 +331,77 @@ impl Tracker {
         [[c * c * vr + s * s * vb, c * s * (vr - vb)], [c * s * (vr - vb), s * s * vr + c * c * vb]]
     }
 
-    fn update(&mut self, z: (f64, f64), r: [[f64; 2]; 2]) {
+    /// Kalman update with a linearised measurement `H` (2x4), innovation `nu` and
+    /// measurement covariance `r`.
+    fn update_with(&mut self, h: [[f64; 4]; 2], nu: (f64, f64), r: [[f64; 2]; 2]) {
         let p = self.p;
-        let s = [[p[0][0] + r[0][0], p[0][1] + r[0][1]], [p[1][0] + r[1][0], p[1][1] + r[1][1]]];
-        let det = s[0][0] * s[1][1] - s[0][1] * s[1][0];
+        // P H' (4x2)
+        let mut ph = [[0.0; 2]; 4];
+        for (i, row) in ph.iter_mut().enumerate() {
+            for (j, v) in row.iter_mut().enumerate() {
+                *v = (0..4).map(|k| p[i][k] * h[j][k]).sum();
+            }
+        }
+        // S = H P H' + R
+        let mut sm = r;
+        for (i, row) in sm.iter_mut().enumerate() {
+            for (j, v) in row.iter_mut().enumerate() {
+                *v += (0..4).map(|k| h[i][k] * ph[k][j]).sum::<f64>();
+            }
+        }
+        let det = sm[0][0] * sm[1][1] - sm[0][1] * sm[1][0];
         if det.abs() < 1e-18 {
             return;
         }
-        let si = [[s[1][1] / det, -s[0][1] / det], [-s[1][0] / det, s[0][0] / det]];
-        // K = P H' S^-1, H = [I 0]
+        let si = [[sm[1][1] / det, -sm[0][1] / det], [-sm[1][0] / det, sm[0][0] / det]];
+        // K = P H' S^-1
         let mut k = [[0.0; 2]; 4];
         for (i, row) in k.iter_mut().enumerate() {
             for (j, kij) in row.iter_mut().enumerate() {
-                *kij = p[i][0] * si[0][j] + p[i][1] * si[1][j];
+                *kij = ph[i][0] * si[0][j] + ph[i][1] * si[1][j];
             }
         }
-        let nu = (z.0 - self.x[0], z.1 - self.x[1]);
         for (i, row) in k.iter().enumerate() {
             self.x[i] += row[0] * nu.0 + row[1] * nu.1;
         }
-        // P = (I - K H) P
+        // P = P - K (H P) = P - K S K', kept exactly symmetric (rounding would
+        // otherwise make it drift apart from its transpose, and the filter with it)
         let mut n = p;
-        for (i, row) in n.iter_mut().enumerate() {
-            for (j, v) in row.iter_mut().enumerate() {
-                *v = p[i][j] - k[i][0] * p[0][j] - k[i][1] * p[1][j];
+        for i in 0..4 {
+            for j in i..4 {
+                let ksk =
+                    (0..2).map(|a| (0..2).map(|b| k[i][a] * sm[a][b] * k[j][b]).sum::<f64>()).sum::<f64>();
+                let v = 0.5 * (p[i][j] + p[j][i]) - ksk;
+                n[i][j] = v;
+                n[j][i] = v;
             }
         }
         self.p = n;
+    }
+
+    /// Updates the track with a detection, in the board's own terms: bearing and
+    /// log-range, whose errors are Gaussian (module docs). An update in the plane
+    /// with a covariance scaled by the measured range would weigh short readings more
+    /// and pull the estimate short: by `exp(-1.5 sigma^2)`, about 13% at a log-range
+    /// noise of 0.3 (the weighted mean of a lognormal), so the follower held about
+    /// 3 cm more than `D`.
+    fn update_polar(&mut self, pose: &OdomPose, d: &RabReading) {
+        let (dx, dy) = (self.x[0] - pose.x, self.x[1] - pose.y);
+        let rho2 = dx * dx + dy * dy;
+        if rho2 < 1e-6 || d.range_m < 1e-6 {
+            // on top of the follower: bearing is undefined, update in the plane
+            let z = pose.point_at(d.bearing_rad, d.range_m);
+            let r = self.meas_cov(pose, d.bearing_rad, d.range_m);
+            self.update_with(PLANE, (z.0 - self.x[0], z.1 - self.x[1]), r);
+            return;
+        }
+        let h = [[-dy / rho2, dx / rho2, 0.0, 0.0], [dx / rho2, dy / rho2, 0.0, 0.0]];
+        let nu = (
+            wrap_angle(d.bearing_rad - (atan2(dy, dx) - pose.theta)),
+            libm::log(d.range_m) - 0.5 * libm::log(rho2),
+        );
+        let (sb, sr) = (self.params.bearing_sigma_rad, self.params.log_range_sigma);
+        self.update_with(h, nu, [[sb * sb, 0.0], [0.0, sr * sr]]);
     }
 
     fn init(&mut self, z: (f64, f64), r: [[f64; 2]; 2]) {
@@ -339,9 +446,65 @@ impl Tracker {
         db * db + dr * dr
     }
 
+    /// Bearing innovation of a detection against the track, in standard deviations
+    /// of its predicted spread (`H P H' + R`, bearing part).
+    fn bearing_innovation_sd(&self, pose: &OdomPose, d: &RabReading) -> f64 {
+        let (dx, dy) = (self.x[0] - pose.x, self.x[1] - pose.y);
+        let rho2 = dx * dx + dy * dy;
+        if rho2 < 1e-6 {
+            return 0.0;
+        }
+        let h = [-dy / rho2, dx / rho2];
+        let sb = self.params.bearing_sigma_rad;
+        let var =
+            sb * sb + (0..2).map(|a| (0..2).map(|b| h[a] * self.p[a][b] * h[b]).sum::<f64>()).sum::<f64>();
+        wrap_angle(d.bearing_rad - (atan2(dy, dx) - pose.theta)) / sqrt(var)
+    }
+
+    /// Squared Mahalanobis distance of a detection from the track, in bearing and
+    /// log-range, with the innovation covariance `H P H' + R` (the gate).
+    fn gate_d2(&self, pose: &OdomPose, d: &RabReading) -> f64 {
+        let pp = [[self.p[0][0], self.p[0][1]], [self.p[1][0], self.p[1][1]]];
+        self.mahalanobis(pose, d, self.position(), pp)
+    }
+
+    /// Squared Mahalanobis distance, in bearing and log-range, between a detection
+    /// and a point `q` of position covariance `pq` seen from `pose`.
+    fn mahalanobis(&self, pose: &OdomPose, d: &RabReading, q: (f64, f64), pq: [[f64; 2]; 2]) -> f64 {
+        let (dx, dy) = (q.0 - pose.x, q.1 - pose.y);
+        let rho2 = dx * dx + dy * dy;
+        if rho2 < 1e-6 || d.range_m < 1e-6 {
+            return self.polar_d2(pose, d, q);
+        }
+        let h = [[-dy / rho2, dx / rho2], [dx / rho2, dy / rho2]];
+        let (sb, sr) = (self.params.bearing_sigma_rad, self.params.log_range_sigma);
+        let mut sm = [[sb * sb, 0.0], [0.0, sr * sr]];
+        for (i, row) in sm.iter_mut().enumerate() {
+            for (j, v) in row.iter_mut().enumerate() {
+                *v += (0..2).map(|a| (0..2).map(|b| h[i][a] * pq[a][b] * h[j][b]).sum::<f64>()).sum::<f64>();
+            }
+        }
+        let det = sm[0][0] * sm[1][1] - sm[0][1] * sm[1][0];
+        if det <= 1e-18 {
+            return f64::INFINITY;
+        }
+        let nu = (
+            wrap_angle(d.bearing_rad - (atan2(dy, dx) - pose.theta)),
+            libm::log(d.range_m) - 0.5 * libm::log(rho2),
+        );
+        (sm[1][1] * nu.0 * nu.0 - 2.0 * sm[0][1] * nu.0 * nu.1 + sm[0][0] * nu.1 * nu.1) / det
+    }
+
     /// One period without gating: predict by `dt` and update with detection `used`
     /// (chosen by another filter), if any. Smooths the positions a path follower
     /// remembers when the mirror filter is `none` or `farther`.
+    ///
+    /// The update is in the plane, with a covariance scaled by the measured range.
+    /// That weighs short readings more and pulls the estimate short (see
+    /// [`Tracker::step`]), but the copies such a filter lets through include
+    /// mirror images, which read long: an unbiased update would follow them (measured
+    /// with `wallfollow report compare`: path + farther loses its target about a
+    /// third of the time with it).
     pub fn step_with(&mut self, pose: &OdomPose, rab: &[RabReading], used: Option<usize>, dt: f64) {
         self.since_update_s += dt;
         if self.initialised {
@@ -351,7 +514,7 @@ impl Tracker {
             let z = pose.point_at(d.bearing_rad, d.range_m);
             let r = self.meas_cov(pose, d.bearing_rad, d.range_m);
             if self.initialised && self.since_update_s <= self.params.coast_limit_s {
-                self.update(z, r);
+                self.update_with(PLANE, (z.0 - self.x[0], z.1 - self.x[1]), r);
             } else {
                 self.init(z, r);
             }
@@ -373,12 +536,16 @@ impl Tracker {
         let mut nw = 0;
         // the follower's own signal also returns from the target's body, along the
         // target's bearing: such a return is not a wall
-        let target_bearing = self.initialised.then(|| pose.polar_of(self.position()).0);
-        let near_target = |b: f64| {
-            target_bearing.is_some_and(|tb| wrap_angle(b - tb).abs() < 3.0 * self.params.bearing_sigma_rad)
+        // (range about the target's less its radius), or a wall behind the target
+        // (farther than the target): a return along the bearing of the track or of
+        // a copy received now, not clearly beyond it, is taken for the target's body
+        let sb3 = 3.0 * self.params.bearing_sigma_rad;
+        let track = self.initialised.then(|| pose.polar_of(self.position()));
+        let near_target = |b: f64, r: f64| {
+            track.is_some_and(|(tb, tr)| wrap_angle(b - tb).abs() < sb3 && r < tr + BODY_RETURN_MARGIN_M)
         };
         for d in rab.iter().filter(|d| d.sender == self_id) {
-            if nw < MAX_WALLS && d.range_m > 1e-6 && !near_target(d.bearing_rad) {
+            if nw < MAX_WALLS && d.range_m > 1e-6 && !near_target(d.bearing_rad, d.range_m) {
                 let w = pose.point_at(d.bearing_rad, d.range_m);
                 let a = pose.theta + d.bearing_rad;
                 walls[nw] = (w, (cos(a), sin(a)));
@@ -390,17 +557,35 @@ impl Tracker {
         let mut best: Option<(usize, f64)> = None;
         let t = self.position();
         for (i, d) in rab.iter().enumerate().filter(|(_, d)| d.sender == self.target) {
-            let d2 = if self.initialised { self.polar_d2(pose, d, t) } else { 0.0 };
             // is it where a mirror of the (last) target estimate across a sensed wall
             // would be?
-            let mirror_of = |src: (f64, f64), d2_src: f64| {
+            // (`cov`: the source's position covariance; a mirror image has it
+            // reflected)
+            let mirror_of = |src: (f64, f64), cov: [[f64; 2]; 2], d2_src: f64| {
+                // a copy reading nearer than the source is not that source's mirror:
+                // a reflection's path is longer
+                if d.range_m < pose.polar_of(src).1 {
+                    return false;
+                }
                 walls[..nw].iter().any(|&(w, n)| {
                     let side = (src.0 - w.0) * n.0 + (src.1 - w.1) * n.1;
                     if side >= 0.0 {
                         return false; // the source is not on the follower's side of it
                     }
                     let m = (src.0 - 2.0 * side * n.0, src.1 - 2.0 * side * n.1);
-                    let dm = self.polar_d2(pose, d, m);
+                    let refl = [
+                        [1.0 - 2.0 * n.0 * n.0, -2.0 * n.0 * n.1],
+                        [-2.0 * n.0 * n.1, 1.0 - 2.0 * n.1 * n.1],
+                    ];
+                    let mut cm = [[0.0; 2]; 2];
+                    for (i, row) in cm.iter_mut().enumerate() {
+                        for (j, v) in row.iter_mut().enumerate() {
+                            *v = (0..2)
+                                .map(|a| (0..2).map(|b| refl[i][a] * cov[a][b] * refl[j][b]).sum::<f64>())
+                                .sum();
+                        }
+                    }
+                    let dm = self.mahalanobis(pose, d, m, cm);
                     dm < self.params.gate && dm < d2_src
                 })
             };
@@ -414,13 +599,14 @@ impl Tracker {
             let mirror = if behind {
                 true
             } else if self.initialised && !restart {
-                mirror_of(t, d2)
+                let pt = [[self.p[0][0], self.p[0][1]], [self.p[1][0], self.p[1][1]]];
+                mirror_of(t, pt, self.gate_d2(pose, d))
             } else {
                 // no usable track: is this copy the mirror of another copy received now?
                 rab.iter().enumerate().any(|(j, o)| {
                     j != i && o.sender == self.target && o.range_m < d.range_m && {
                         let src = pose.point_at(o.bearing_rad, o.range_m);
-                        mirror_of(src, self.polar_d2(pose, d, src))
+                        mirror_of(src, [[0.0; 2]; 2], self.polar_d2(pose, d, src))
                     }
                 })
             };
@@ -436,9 +622,33 @@ impl Tracker {
                 }
                 continue;
             }
-            if d2 < self.params.gate && best.is_none_or(|(_, b)| d2 < b) {
-                best = Some((i, d2));
+            // the gate widens with the track's own uncertainty (coasting, a manoeuvre)
+            let g2 = self.gate_d2(pose, d);
+            // among the copies the gate admits, the nearest (a reflected copy has
+            // travelled farther: section 4.4's rule, applied where it is safe)
+            if g2 < self.params.gate && best.is_none_or(|(_, r)| d.range_m < r) {
+                best = Some((i, d.range_m));
             }
+        }
+        // manoeuvre detection on the nearest copy the walls do not explain
+        if self.initialised && !restart {
+            let nearest = rab
+                .iter()
+                .filter(|d| d.sender == self.target && d.range_m > 1e-6)
+                .filter(|d| {
+                    let here = pose.point_at(d.bearing_rad, d.range_m);
+                    !walls[..nw].iter().any(|&(w, n)| {
+                        (here.0 - w.0) * n.0 + (here.1 - w.1) * n.1 > BEHIND_WALL_MARGIN_M
+                            && self.behind_is_reliable(pose, w, d.bearing_rad)
+                    })
+                })
+                .min_by(|a, b| a.range_m.total_cmp(&b.range_m));
+            if let Some(d) = nearest {
+                let z = self.bearing_innovation_sd(pose, d);
+                self.manoeuvre += MANOEUVRE_GAIN * (z.clamp(-4.0, 4.0) - self.manoeuvre);
+            }
+        } else {
+            self.manoeuvre = 0.0;
         }
         match best {
             Some((i, _)) => {
@@ -448,7 +658,7 @@ impl Tracker {
                 if restart {
                     self.init(z, r);
                 } else {
-                    self.update(z, r);
+                    self.update_polar(pose, &d);
                 }
                 self.since_update_s = 0.0;
                 self.record();
@@ -602,5 +812,82 @@ mod tests {
         let u = t.step(&OdomPose::default(), &[det(0.8, 0.3, 0), det(0.1, 0.12, 0)], 1, 0.032);
         assert_eq!(u.used, Some(1));
         assert!(t.is_initialised());
+    }
+
+    /// Standard normal draws from a fixed linear congruential generator (Box-Muller).
+    fn normals(seed: u64) -> impl FnMut() -> f64 {
+        let mut state = seed;
+        let mut uniform = move || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        move || libm::sqrt(-2.0 * libm::log(uniform())) * libm::cos(2.0 * core::f64::consts::PI * uniform())
+    }
+
+    #[test]
+    fn range_estimate_is_not_pulled_short_by_lognormal_noise() {
+        // a target at rest 12 cm ahead, ranges with a lognormal error of 0.3: the
+        // estimate stays within 4% (a plane update weighted by the measured range
+        // settles about 13% short)
+        let mut t = Tracker::new(0, TrackerParams::default());
+        let pose = OdomPose::default();
+        let mut n = normals(7);
+        let mut sum = 0.0;
+        for k in 0..2000 {
+            let r = 0.12 * libm::exp(0.3 * n());
+            t.step(&pose, &[det(0.02 * n(), r, 0)], 1, 0.032);
+            if k >= 1000 {
+                sum += libm::hypot(t.position().0, t.position().1);
+            }
+        }
+        let mean = sum / 1000.0;
+        assert!((mean / 0.12 - 1.0).abs() < 0.04, "mean range estimate {mean}");
+    }
+
+    #[test]
+    fn a_nearer_copy_on_the_same_bearing_is_taken_for_the_target() {
+        // a target ahead with a wall behind it (hidden from the follower's own
+        // returns by the target's body): its mirror arrives on the same bearing,
+        // farther; the gate admits both and the nearer is the target, even when its
+        // range reads short and the mirror's reads close to the prediction
+        let mut t = Tracker::new(0, TrackerParams::default());
+        let pose = OdomPose::default();
+        for _ in 0..30 {
+            t.step(&pose, &[det(0.0, 0.10, 0)], 1, 0.032);
+        }
+        let u = t.step(&pose, &[det(0.02, 0.12, 0), det(-0.03, 0.07, 0)], 1, 0.032);
+        assert_eq!(u.used, Some(1));
+    }
+
+    #[test]
+    fn keeps_a_target_that_turns_on_the_spot_at_close_range() {
+        // a target 9 cm ahead at 8 cm/s stops and turns 90 degrees left within
+        // 0.4 s, then drives on across the follower's view: with noisy bearings
+        // the track must follow without losing its gate for long
+        let mut t = Tracker::new(0, TrackerParams::default());
+        let pose = OdomPose::default();
+        let mut n = normals(3);
+        let dt = 0.032;
+        let (mut x, mut y, mut worst_gap, mut gap) = (0.05, 0.0, 0, 0);
+        for k in 0..120 {
+            let time = k as f64 * dt;
+            let (vx, vy) = if time < 0.5 {
+                (0.08, 0.0)
+            } else if time < 0.9 {
+                (0.0, 0.0)
+            } else {
+                (0.0, 0.08)
+            };
+            x += vx * dt;
+            y += vy * dt;
+            let b = libm::atan2(y, x) + 0.035 * n();
+            let r = libm::hypot(x, y) * libm::exp(0.3 * n());
+            let u = t.step(&pose, &[det(b, r, 0)], 1, dt);
+            gap = if u.used.is_some() { 0 } else { gap + 1 };
+            worst_gap = worst_gap.max(gap);
+        }
+        let (ex, ey) = (t.position().0 - x, t.position().1 - y);
+        assert!(worst_gap <= 3, "went {worst_gap} periods without an accepted detection");
+        assert!(libm::hypot(ex, ey) < 0.02, "final error {ex} {ey}");
     }
 }
