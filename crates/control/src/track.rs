@@ -146,6 +146,20 @@ const BACK_OFF_CLOSING_M_S: f64 = 0.02;
 /// ... at this speed, m/s, if its rear IR sensors (ps3, ps4) see nothing.
 const BACK_OFF_SPEED_M_S: f64 = 0.03;
 
+/// Bearings of the e-puck's IR sensors ps0..ps7 in the robot frame, rad (Webots'
+/// mounting angles, epuck.md: -17.2, -45.9, -90, -151.5, 151.2, 90, 45.9, 17.2 deg).
+pub const IR_ANGLES_RAD: [f64; IR_COUNT] =
+    [deg(-17.2), deg(-45.9), deg(-90.0), deg(-151.5), deg(151.2), deg(90.0), deg(45.9), deg(17.2)];
+
+const fn deg(d: f64) -> f64 {
+    d * core::f64::consts::PI / 180.0
+}
+
+/// A robot received nearer than this, m, ...
+const ROBOT_BESIDE_RANGE_M: f64 = 0.15;
+/// ... within this of a sensor's bearing, rad, is what that sensor sees.
+const ROBOT_BESIDE_BEARING_RAD: f64 = 0.6;
+
 /// Spacing of the points a path follower remembers, m.
 const TRAIL_STEP_M: f64 = 0.01;
 
@@ -319,6 +333,27 @@ impl Track {
         -(dx * vx + dy * vy) / libm::hypot(dx, dy).max(1e-6)
     }
 
+    /// Path mode: the IR readings with the side and diagonal sensors (ps1, ps2, ps5,
+    /// ps6) that face a robot other than the target, received close by over range
+    /// & bearing, set to 0. Such a robot beside or behind (the next one in a convoy)
+    /// is not in the way of a robot driving on; counted as an obstacle, it kept a
+    /// convoy robot turning on the spot, each turn bringing it into another sensor.
+    fn without_robots_beside(&self, readings: &Readings<'_>) -> [u16; IR_COUNT] {
+        let mut ir = readings.ir_raw;
+        for k in [1, 2, 5, 6] {
+            let faces_robot = readings.rab.iter().any(|d| {
+                d.sender != self.params.target
+                    && d.sender != readings.self_id
+                    && d.range_m < ROBOT_BESIDE_RANGE_M
+                    && wrap_angle(d.bearing_rad - IR_ANGLES_RAD[k]).abs() < ROBOT_BESIDE_BEARING_RAD
+            });
+            if faces_robot {
+                ir[k] = 0;
+            }
+        }
+        ir
+    }
+
     /// Path mode: wheel speeds that follow the remembered path, holding `D` along it.
     fn follow_path(&mut self, target: (f64, f64), lag: usize) -> (f64, f64) {
         let p = self.params;
@@ -364,7 +399,9 @@ impl Track {
 
     fn decide(&mut self, readings: &Readings<'_>, seen: Seen, elapsed: f64) -> Decision {
         let p = self.params;
-        if let Some(a) = obstacle(&readings.ir_raw, p.ir_threshold) {
+        let ir =
+            if p.mode == TrackMode::Path { self.without_robots_beside(readings) } else { readings.ir_raw };
+        if let Some(a) = obstacle(&ir, p.ir_threshold) {
             // a path follower that sees its own target ahead, closer than D, waits
             // for it instead of turning away from the path
             if p.mode == TrackMode::Path
@@ -689,6 +726,28 @@ mod path_tests {
         let mut p = Track::new(TrackParams::default());
         let d = p.step(&r).wheels;
         assert!(d.right_rad_s > d.left_rad_s);
+    }
+
+    #[test]
+    fn path_mode_ignores_a_robot_beside_it_but_not_a_wall() {
+        // ps2 (right side) over the threshold: a wall there makes the path follower
+        // avoid (Fig. 3); a robot other than its target received there does not
+        let mut ir = [50u16; 8];
+        ir[2] = 400;
+        let params =
+            TrackParams { mode: TrackMode::Path, mirror_filter: MirrorFilter::Gated, ..Default::default() };
+        let target = RabReading { bearing_rad: 0.0, range_m: 0.3, sender: 0 };
+        let beside = RabReading { bearing_rad: -1.5, range_m: 0.08, sender: 2 };
+        let mode = |rab: &[RabReading]| {
+            let mut f = Track::new(params);
+            f.step(&Readings { dt_s: 0.032, ir_raw: ir, rab, self_id: 1 }).mode
+        };
+        assert_eq!(mode(&[target]), Mode::Avoiding);
+        assert_eq!(mode(&[target, beside]), Mode::Tracking);
+        // the paper's follower avoids either
+        let mut p = Track::new(TrackParams::default());
+        let d = p.step(&Readings { dt_s: 0.032, ir_raw: ir, rab: &[target, beside], self_id: 1 });
+        assert_eq!(d.mode, Mode::Avoiding);
     }
 
     #[test]
