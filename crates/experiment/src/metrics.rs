@@ -182,6 +182,15 @@ struct WallAcc {
     progress: f64,
     err: Stat,
     straight: Stat,
+    /// The signed wall distance error `e` on straight stretches, as (step, m), `e`
+    /// positive when farther from the wall than `R`: the series of the wall
+    /// follower's own zigzag, `zigzag_rms_m` ([`zigzag_rms`] with a follower's 1 s
+    /// window; docs/model.md#metrics). That zigzag is the floor a smooth follower's
+    /// zigzag cannot go below: a follower is measured against its leader's trail,
+    /// and it cannot see sub-millimetre wiggles through range & bearing noise to copy
+    /// them, so driving smoothly leaves the leader's wiggle in its score. Kept for the
+    /// whole run, one sample per straight step, like `FollowAcc::straight_series`.
+    straight_series: Vec<(u64, f64)>,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -302,6 +311,7 @@ impl Metrics {
                             progress: 0.0,
                             err: Stat::default(),
                             straight: Stat::default(),
+                            straight_series: Vec::new(),
                         })
                     }
                     _ => None,
@@ -381,11 +391,14 @@ impl Metrics {
                         let margin = acc.map_or(0.0, |a| a.distance_m) + radius + body_len;
                         self.straight(p, margin)
                     };
+                    let step = self.step;
                     if let Some(acc) = self.robots[i].wall.as_mut() {
                         let e = wd - radius - acc.distance_m;
                         acc.err.add(e);
                         if straight {
                             acc.straight.add(e);
+                            // signed: positive when farther from the wall than R
+                            acc.straight_series.push((step, e));
                         }
                         let s = acc.contour.project(p).1;
                         acc.progress += acc.contour.delta(acc.last_s, s);
@@ -532,6 +545,8 @@ impl Metrics {
                 m.insert("wall_distance_error_max_m".into(), json!(w.err.max()));
                 m.insert("straight_wall_distance_error_rms_m".into(), json!(w.straight.rms()));
                 m.insert("straight_wall_distance_error_max_m".into(), json!(w.straight.max()));
+                // its own zigzag, m: a smooth follower's floor (see `straight_series`)
+                m.insert("zigzag_rms_m".into(), json!(zigzag_rms(&w.straight_series, window)));
             }
             if let Some(lap) = &acc.lap {
                 m.insert("laps".into(), json!(lap.laps()));
@@ -698,6 +713,37 @@ mod tests {
         assert!(zigzag_rms(&ramp, 11) < 1e-9);
         let zig: Vec<(u64, f64)> = (0..100).map(|k| (k, if k % 2 == 0 { 0.01 } else { -0.01 })).collect();
         assert!((zigzag_rms(&zig, 11) - 0.01).abs() < 2e-3);
+    }
+
+    /// paper-fig5 for 10 s with seed 7 and `overrides`: (leader's, follower's)
+    /// `zigzag_rms_m`, m.
+    fn fig5_zigzags(overrides: &[(&str, &str)]) -> (f64, f64) {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper-fig5.toml");
+        let mut o =
+            vec![crate::scenario::Override { path: "experiment.duration_s".into(), value: "10".into() }];
+        o.extend(
+            overrides.iter().map(|&(p, v)| crate::scenario::Override { path: p.into(), value: v.into() }),
+        );
+        let s = crate::scenario::load(&path, &o, Some(7)).expect("paper-fig5 loads");
+        let r = crate::run::simulate(&s, 1).expect("paper-fig5 runs");
+        let z = |robot: &str| {
+            r.metric(robot, "zigzag_rms_m").unwrap_or_else(|| panic!("{robot}: no zigzag_rms_m"))
+        };
+        (z("leader"), z("follower"))
+    }
+
+    #[test]
+    fn wall_follower_zigzag_comes_from_its_noisy_wall_estimates() {
+        let (leader, follower) = fig5_zigzags(&[]);
+        assert!(leader.is_finite() && leader > 0.0, "leader's zigzag {leader}");
+        assert!(follower.is_finite() && follower > 0.0, "follower's zigzag {follower}");
+        // without noise or losses on its own wall returns the leader wiggles less
+        let (quiet, _) = fig5_zigzags(&[
+            ("media.rab.own_range_sigma", "0"),
+            ("media.rab.bearing_noise_deg", "0"),
+            ("media.rab.loss_probability", "0"),
+        ]);
+        assert!(quiet < 0.6 * leader, "leader's zigzag {quiet} m noise-free vs {leader} m");
     }
 
     #[test]

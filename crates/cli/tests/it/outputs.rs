@@ -3,13 +3,14 @@
 
 use crate::common::{OUTPUTS, TempDir, read, read_string, run_ok, shipped, snapshot, stdout};
 
-const LEADER_METRICS: [&str; 6] = [
+const LEADER_METRICS: [&str; 7] = [
     "contacts",
     "min_clearance_m",
     "laps",
     "wall_distance_error_rms_m",
     "wall_distance_error_max_m",
     "straight_wall_distance_error_rms_m",
+    "zigzag_rms_m",
 ];
 
 #[test]
