@@ -32,6 +32,10 @@ const ROWS: [(&str, &str, f64, &str); 8] = [
     ("contacts", "contacts (largest)", 1.0, ""),
 ];
 
+/// The row under the follower's zigzag: the leader's own zigzag (`zigzag_rms_m` of
+/// the wall follower, docs/model.md#metrics), mm.
+const LEADER_ZIGZAG: &str = "leader's own zigzag, a smooth follower's floor (mm)";
+
 /// Variants of path + gated on paper-fig5 that remove one source of error after
 /// another, to show what limits the design: label and extra overrides.
 pub const LIMITS: [(&str, &[(&str, &str)]); 3] = [
@@ -173,7 +177,24 @@ pub fn write_comparison(
             }
         }
         let _ = writeln!(md);
+        if key == "zigzag_rms_m" {
+            let _ = write!(md, "| {LEADER_ZIGZAG} |");
+            for runs in &c.fig5 {
+                let _ = write!(md, " {:.2} |", mean(&vals(runs, "leader", key)) * scale);
+            }
+            let _ = writeln!(md);
+        }
     }
+    let _ = writeln!(
+        md,
+        "\nThe follower's zigzag is measured against the leader's trail, which wiggles itself: the \
+         leader's own zigzag (its signed wall distance error on its straights, detrended the same \
+         way) is the floor of a follower that drives smoothly, since no follower sees \
+         sub-millimetre wiggles through range & bearing noise. path + gated: {:.2} mm, its leader's \
+         floor {:.2} mm.",
+        mean(&vals(&c.fig5[3], "follower", "zigzag_rms_m")) * 1e3,
+        mean(&vals(&c.fig5[3], "leader", "zigzag_rms_m")) * 1e3
+    );
     // bar charts of three key metrics
     let colors =
         [plot::default_color(0), plot::default_color(2), plot::default_color(3), plot::default_color(1)];
@@ -246,7 +267,7 @@ pub fn write_comparison(
     );
     let _ = write!(
         md,
-        "| variant | zigzag RMS (mm) | turn reversals (/m) | path deviation max, concave corners (mm) | path deviation RMS (mm) |\n|---|---|---|---|---|\n"
+        "| variant | zigzag RMS (mm) | turn reversals (/m) | path deviation max, concave corners (mm) | path deviation RMS (mm) | {LEADER_ZIGZAG} |\n|---|---|---|---|---|---|\n"
     );
     let mut variants: Vec<(&str, &[RunResult])> = vec![("as shipped (default noise)", c.fig5[3].as_slice())];
     variants.extend(LIMITS.iter().map(|l| l.0).zip(c.limits.iter().map(Vec::as_slice)));
@@ -254,11 +275,12 @@ pub fn write_comparison(
         let m = |key: &str, scale: f64| mean(&vals(runs, "follower", key)) * scale;
         let _ = writeln!(
             md,
-            "| {label} | {:.2} | {:.2} | {:.1} | {:.1} |",
+            "| {label} | {:.2} | {:.2} | {:.1} | {:.1} | {:.2} |",
             m("zigzag_rms_m", 1e3),
             m("turn_reversals_per_m", 1.0),
             m("concave_path_deviation_max_m", 1e3),
-            m("path_deviation_rms_m", 1e3)
+            m("path_deviation_rms_m", 1e3),
+            mean(&vals(runs, "leader", "zigzag_rms_m")) * 1e3
         );
     }
     let _ = writeln!(md);
