@@ -160,6 +160,9 @@ const ROBOT_BESIDE_RANGE_M: f64 = 0.15;
 /// ... within this of a sensor's bearing, rad, is what that sensor sees.
 const ROBOT_BESIDE_BEARING_RAD: f64 = 0.6;
 
+/// A path follower keeps turning to the side it chose for at most this, rad.
+const AVOID_TURN_BUDGET_RAD: f64 = core::f64::consts::FRAC_PI_2;
+
 /// Spacing of the points a path follower remembers, m.
 const TRAIL_STEP_M: f64 = 0.01;
 
@@ -208,7 +211,7 @@ pub struct Track {
     /// how long the follower has been waiting for its target ahead, s
     yield_s: f64,
     /// path mode: the way it is turning away from an obstacle, until clear
-    avoiding: Option<Avoid>,
+    avoiding: Option<(Avoid, f64)>,
 }
 
 impl Track {
@@ -429,13 +432,35 @@ impl Track {
             // a path follower keeps the side it chose until it is clear: between two
             // walls (an acute corner) the stronger side alternates and Fig. 3 would
             // dither in place for ever
-            let a = if p.mode == TrackMode::Path { *self.avoiding.get_or_insert(a) } else { a };
+            let a = if p.mode == TrackMode::Path {
+                // ... for at most a quarter turn: then the stronger side again (a
+                // robot that turned round would face the one following it)
+                let (side, start) = *self.avoiding.get_or_insert((a, self.odom.theta));
+                if wrap_angle(self.odom.theta - start).abs() > AVOID_TURN_BUDGET_RAD {
+                    self.avoiding = Some((a, self.odom.theta));
+                    a
+                } else {
+                    side
+                }
+            } else {
+                a
+            };
             let t = match a {
                 Avoid::TurnLeft => p.avoid_turn_rad_s,
                 Avoid::TurnRight => -p.avoid_turn_rad_s,
             };
+            // a path follower with only a side or diagonal sensor over the threshold
+            // (a wall alongside, nothing straight ahead) turns away while it drives
+            // on: turning on the spot there, then back to its path, it crept along
+            // the wall at a few millimetres a second
+            let clear_ahead = ir[0].max(ir[7]) <= p.ir_threshold;
+            let forward = if p.mode == TrackMode::Path && clear_ahead {
+                p.avoid_turn_rad_s
+            } else {
+                p.avoid_forward_rad_s
+            };
             return Decision {
-                wheels: saturate(p.avoid_forward_rad_s - t, p.avoid_forward_rad_s + t, p.max_wheel_rad_s),
+                wheels: saturate(forward - t, forward + t, p.max_wheel_rad_s),
                 mode: Mode::Avoiding,
                 steered_to: None,
             };
