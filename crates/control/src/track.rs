@@ -26,6 +26,12 @@
 //! follows the target's remembered path instead of pursuing its current position
 //! ([`crate::path`]). Odometry is dead-reckoned from the follower's own wheel
 //! commands (an e-puck's stepper motors report exactly those steps).
+//!
+//! A path follower's obstacle avoidance stays the safety layer, with changes for a
+//! robot that drives along a path (docs/model.md, "The safety layer in path mode"):
+//! it waits for, or gives way to, its own target seen by the IR; robots other than
+//! its target beside it are not obstacles; it keeps the side it chose for up to a
+//! quarter turn; and with nothing straight ahead it turns away while driving on.
 
 use crate::math::wrap_angle;
 use crate::path::{Trail, pursue};
@@ -773,6 +779,30 @@ mod path_tests {
         let mut p = Track::new(TrackParams::default());
         let d = p.step(&Readings { dt_s: 0.032, ir_raw: ir, rab: &[target, beside], self_id: 1 });
         assert_eq!(d.mode, Mode::Avoiding);
+    }
+
+    #[test]
+    fn path_mode_drives_on_past_a_wall_beside_it() {
+        // a wall seen only by the front-right diagonal sensor (ps1): a path follower
+        // turns away while moving on; the paper's follower mostly turns on the spot
+        let mut ir = [50u16; 8];
+        ir[1] = 400;
+        let rab = [RabReading { bearing_rad: 0.0, range_m: 0.3, sender: 0 }];
+        let r = Readings { dt_s: 0.032, ir_raw: ir, rab: &rab, self_id: 1 };
+        let mut f = Track::new(TrackParams { mode: TrackMode::Path, ..Default::default() });
+        let d = f.step(&r);
+        assert_eq!(d.mode, Mode::Avoiding);
+        let forward = |w: WheelCommand| 0.5 * (w.left_rad_s + w.right_rad_s);
+        assert!(d.wheels.right_rad_s > d.wheels.left_rad_s && forward(d.wheels) > 1.0, "{:?}", d.wheels);
+        let mut p = Track::new(TrackParams::default());
+        let w = p.step(&r).wheels;
+        assert!((forward(w) - TrackParams::default().avoid_forward_rad_s).abs() < 1e-12);
+        // straight ahead (ps0) it turns on the spot, as Fig. 3 does
+        let mut ir = [50u16; 8];
+        ir[0] = 400;
+        let mut f = Track::new(TrackParams { mode: TrackMode::Path, ..Default::default() });
+        let w = f.step(&Readings { dt_s: 0.032, ir_raw: ir, rab: &rab, self_id: 1 }).wheels;
+        assert!((forward(w) - TrackParams::default().avoid_forward_rad_s).abs() < 1e-12);
     }
 
     #[test]
