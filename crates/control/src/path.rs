@@ -129,6 +129,62 @@ impl Trail {
     }
 }
 
+impl Trail {
+    /// Corner-aware look-ahead: the farthest point up to `ahead_m` along the trail
+    /// from `c` on segment `k` such that the trail between them stays within `tol_m`
+    /// of the straight chord (so a goal does not cut a corner the target turned),
+    /// but at least `min_m` along. `None` if the trail ends before `min_m`.
+    pub fn ahead_straight(
+        &self,
+        k: usize,
+        c: (f64, f64),
+        ahead_m: f64,
+        min_m: f64,
+        tol_m: f64,
+    ) -> Option<(f64, f64)> {
+        // the trail's vertices from c on, with their arc length, up to ahead_m
+        const MAX: usize = 64;
+        let mut pts = [((0.0, 0.0), 0.0); MAX];
+        let mut n = 0;
+        let mut along = 0.0;
+        let mut from = c;
+        for j in k + 1..self.len {
+            let to = self.get(j);
+            along += dist(from, to);
+            from = to;
+            if along >= ahead_m || n == MAX {
+                break;
+            }
+            pts[n] = (to, along);
+            n += 1;
+        }
+        let end = self.ahead(k, c, ahead_m);
+        // candidates, farthest first: the look-ahead point, then each vertex
+        let straight =
+            |g: (f64, f64), upto: usize| pts[..upto].iter().all(|&(q, _)| segment_distance(c, g, q) <= tol_m);
+        if let Some(g) = end
+            && straight(g, n)
+        {
+            return Some(g);
+        }
+        for i in (0..n).rev() {
+            let (g, a) = pts[i];
+            if a < min_m {
+                break;
+            }
+            if straight(g, i) {
+                return Some(g);
+            }
+        }
+        self.ahead(k, c, min_m)
+    }
+}
+
+/// Distance from `q` to the segment `a`-`b`.
+fn segment_distance(a: (f64, f64), b: (f64, f64), q: (f64, f64)) -> f64 {
+    dist(closest(a, b, q), q)
+}
+
 fn dist(a: (f64, f64), b: (f64, f64)) -> f64 {
     let (dx, dy) = (a.0 - b.0, a.1 - b.1);
     sqrt(dx * dx + dy * dy)
@@ -201,6 +257,32 @@ mod tests {
         t.reset_tail();
         assert_eq!(t.len(), TRAIL_CAPACITY - 1);
         assert_eq!(t.get(t.len() - 1), ((TRAIL_CAPACITY - 1) as f64, 0.0));
+    }
+
+    #[test]
+    fn corner_aware_look_ahead_stops_at_the_corner() {
+        // 10 cm east, then north: from 3 cm before the corner a 5 cm look-ahead
+        // would cut it; the corner-aware goal is the corner itself
+        let mut t = Trail::new(0.0);
+        for k in 0..=10 {
+            t.push((k as f64 * 0.01, 0.0));
+        }
+        for k in 1..=10 {
+            t.push((0.1, k as f64 * 0.01));
+        }
+        // (projections only move forward along the trail)
+        // on a straight stretch the goal is the plain look-ahead point
+        let (k, c, _) = t.project((0.02, 0.0)).unwrap();
+        assert_eq!(t.ahead_straight(k, c, 0.05, 0.015, 0.003), t.ahead(k, c, 0.05));
+        let (k, c, _) = t.project((0.07, 0.0)).unwrap();
+        let plain = t.ahead(k, c, 0.05).unwrap();
+        assert!((plain.0 - 0.1).abs() < 1e-12 && (plain.1 - 0.02).abs() < 1e-12);
+        let g = t.ahead_straight(k, c, 0.05, 0.015, 0.003).unwrap();
+        assert!((g.0 - 0.1).abs() < 1e-12 && g.1.abs() < 1e-12, "{g:?}");
+        // at the corner, the goal goes up the new leg
+        let (k, c, _) = t.project((0.1, 0.0)).unwrap();
+        let g = t.ahead_straight(k, c, 0.05, 0.015, 0.003).unwrap();
+        assert!((g.0 - 0.1).abs() < 1e-12 && g.1 > 0.04, "{g:?}");
     }
 
     #[test]

@@ -169,6 +169,13 @@ const ROBOT_BESIDE_BEARING_RAD: f64 = 0.6;
 /// A path follower keeps turning to the side it chose for at most this, rad.
 const AVOID_TURN_BUDGET_RAD: f64 = core::f64::consts::FRAC_PI_2;
 
+/// Path mode: the look-ahead point is the farthest, up to `lookahead_m` along the
+/// trail, whose chord from the follower's projection keeps the trail within this,
+/// m ...
+const CORNER_TOL_M: f64 = 0.003;
+/// ... but at least this far along, m.
+const CORNER_MIN_M: f64 = 0.015;
+
 /// Spacing of the points a path follower remembers, m.
 const TRAIL_STEP_M: f64 = 0.01;
 
@@ -375,7 +382,9 @@ impl Track {
                 // the gap to it counts too
                 let first = self.trail.get(0);
                 let gap = if k == 0 && c == first { libm::hypot(me.0 - c.0, me.1 - c.1) } else { 0.0 };
-                (self.trail.ahead(k, c, p.lookahead_m).unwrap_or(target), gap + rest + tail)
+                // the goal does not cut a corner the target turned (corner-aware look-ahead)
+                let goal = self.trail.ahead_straight(k, c, p.lookahead_m, CORNER_MIN_M, CORNER_TOL_M);
+                (goal.unwrap_or(target), gap + rest + tail)
             }
             None => (target, self.odom.polar_of(target).1),
         };
