@@ -28,7 +28,8 @@
 //! commands (an e-puck's stepper motors report exactly those steps).
 //!
 //! A path follower's obstacle avoidance stays the safety layer, with changes for a
-//! robot that drives along a path (docs/model.md, "The safety layer in path mode"):
+//! robot that drives along a path with the gated tracker (docs/model.md, "The
+//! safety layer in path mode"):
 //! it waits for, or gives way to, its own target seen by the IR; robots other than
 //! its target beside it are not obstacles; it keeps the side it chose for up to a
 //! quarter turn; and with nothing straight ahead it turns away while driving on.
@@ -342,6 +343,16 @@ impl Track {
         }
     }
 
+    /// Whether the path follower's safety layer and corner-aware look-ahead apply:
+    /// path mode with the gated tracker. They rely on a track of the target that is
+    /// not a mirror image and on a clean trail; with the farther filter, which lets
+    /// mirror images through (path + farther locks on one about a tenth of the
+    /// time), waiting for the "target" left a follower standing in its leader's way,
+    /// and each mirror jump of the trail read as a corner.
+    fn path_safety(&self) -> bool {
+        self.params.mode == TrackMode::Path && self.params.mirror_filter == MirrorFilter::Gated
+    }
+
     /// How fast the tracked target comes nearer, m/s (negative: going away).
     fn closing_speed(&self) -> f64 {
         let (t, (vx, vy)) = (self.tracker.position(), self.tracker.velocity());
@@ -382,8 +393,15 @@ impl Track {
                 // the gap to it counts too
                 let first = self.trail.get(0);
                 let gap = if k == 0 && c == first { libm::hypot(me.0 - c.0, me.1 - c.1) } else { 0.0 };
-                // the goal does not cut a corner the target turned (corner-aware look-ahead)
-                let goal = self.trail.ahead_straight(k, c, p.lookahead_m, CORNER_MIN_M, CORNER_TOL_M);
+                // the goal does not cut a corner the target turned (corner-aware
+                // look-ahead); only on the gated tracker's trail: the farther filter
+                // lets mirror images through, and each of their jumps would read as
+                // a corner
+                let goal = if self.path_safety() {
+                    self.trail.ahead_straight(k, c, p.lookahead_m, CORNER_MIN_M, CORNER_TOL_M)
+                } else {
+                    self.trail.ahead(k, c, p.lookahead_m)
+                };
                 (goal.unwrap_or(target), gap + rest + tail)
             }
             None => (target, self.odom.polar_of(target).1),
@@ -417,12 +435,13 @@ impl Track {
 
     fn decide(&mut self, readings: &Readings<'_>, seen: Seen, elapsed: f64) -> Decision {
         let p = self.params;
-        let ir =
-            if p.mode == TrackMode::Path { self.without_robots_beside(readings) } else { readings.ir_raw };
+        let ir = if self.path_safety() { self.without_robots_beside(readings) } else { readings.ir_raw };
         if let Some(a) = obstacle(&ir, p.ir_threshold) {
             // a path follower that sees its own target ahead, closer than D, waits
-            // for it instead of turning away from the path
-            if p.mode == TrackMode::Path
+            // for it instead of turning away from the path (with the gated tracker:
+            // the farther filter's estimate may be a mirror image, and waiting on it
+            // left a follower standing in its leader's way)
+            if self.path_safety()
                 && let Some((b, r, _, _)) = seen
                 && r < p.distance_m + YIELD_MARGIN_M
                 && b.abs() < YIELD_BEARING_RAD
@@ -447,7 +466,7 @@ impl Track {
             // a path follower keeps the side it chose until it is clear: between two
             // walls (an acute corner) the stronger side alternates and Fig. 3 would
             // dither in place for ever
-            let a = if p.mode == TrackMode::Path {
+            let a = if self.path_safety() {
                 // ... for at most a quarter turn: then the stronger side again (a
                 // robot that turned round would face the one following it)
                 let (side, start) = *self.avoiding.get_or_insert((a, self.odom.theta));
@@ -469,11 +488,8 @@ impl Track {
             // on: turning on the spot there, then back to its path, it crept along
             // the wall at a few millimetres a second
             let clear_ahead = ir[0].max(ir[7]) <= p.ir_threshold;
-            let forward = if p.mode == TrackMode::Path && clear_ahead {
-                p.avoid_turn_rad_s
-            } else {
-                p.avoid_forward_rad_s
-            };
+            let forward =
+                if self.path_safety() && clear_ahead { p.avoid_turn_rad_s } else { p.avoid_forward_rad_s };
             return Decision {
                 wheels: saturate(forward - t, forward + t, p.max_wheel_rad_s),
                 mode: Mode::Avoiding,
@@ -723,7 +739,11 @@ mod path_tests {
     fn path_mode_keeps_turning_one_way_between_two_walls() {
         // in an acute corner the stronger side alternates: the paper's Fig. 3 turns
         // back and forth, a path follower keeps the side it chose until it is clear
-        let mut f = Track::new(TrackParams { mode: TrackMode::Path, ..Default::default() });
+        let mut f = Track::new(TrackParams {
+            mode: TrackMode::Path,
+            mirror_filter: MirrorFilter::Gated,
+            ..Default::default()
+        });
         let rab = [RabReading { bearing_rad: 2.5, range_m: 0.3, sender: 0 }];
         let ir = |right: u16, left: u16| {
             let mut v = [50u16; 8];
@@ -798,7 +818,11 @@ mod path_tests {
         ir[1] = 400;
         let rab = [RabReading { bearing_rad: 0.0, range_m: 0.3, sender: 0 }];
         let r = Readings { dt_s: 0.032, ir_raw: ir, rab: &rab, self_id: 1 };
-        let mut f = Track::new(TrackParams { mode: TrackMode::Path, ..Default::default() });
+        let mut f = Track::new(TrackParams {
+            mode: TrackMode::Path,
+            mirror_filter: MirrorFilter::Gated,
+            ..Default::default()
+        });
         let d = f.step(&r);
         assert_eq!(d.mode, Mode::Avoiding);
         let forward = |w: WheelCommand| 0.5 * (w.left_rad_s + w.right_rad_s);
@@ -809,7 +833,11 @@ mod path_tests {
         // straight ahead (ps0) it turns on the spot, as Fig. 3 does
         let mut ir = [50u16; 8];
         ir[0] = 400;
-        let mut f = Track::new(TrackParams { mode: TrackMode::Path, ..Default::default() });
+        let mut f = Track::new(TrackParams {
+            mode: TrackMode::Path,
+            mirror_filter: MirrorFilter::Gated,
+            ..Default::default()
+        });
         let w = f.step(&Readings { dt_s: 0.032, ir_raw: ir, rab: &rab, self_id: 1 }).wheels;
         assert!((forward(w) - TrackParams::default().avoid_forward_rad_s).abs() < 1e-12);
     }
