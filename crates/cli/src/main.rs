@@ -135,7 +135,8 @@ enum Report {
     /// path + farther and path + gated on paper-fig5, and convoys of growing length;
     /// writes DOCS/compare.md and DOCS/figures/compare-*.svg. Exits 1 if a target is missed.
     Compare {
-        /// Directory holding paper-fig5.toml and convoy-10.toml.
+        /// Directory holding paper-fig5.toml, convoy-10.toml and arenas/ (the arenas of
+        /// our own).
         #[arg(long, default_value = "scenarios", value_name = "DIR")]
         scenarios: PathBuf,
         /// Seeds to run, comma separated.

@@ -54,6 +54,13 @@ pub const LIMITS: [(&str, &[(&str, &str)]); 3] = [
     ),
 ];
 
+/// Arenas of our own (scenarios/arenas/, file stems), where the paper's follower and
+/// path + gated run with the same seeds: the designs must not be tuned to paper-fig5.
+pub const ARENAS: [&str; 5] = ["curved-room", "pillars", "thin-wall", "acute-45", "acute-37"];
+
+/// The designs run on the arenas of our own: the paper's and path + gated.
+const ARENA_DESIGNS: [usize; 2] = [0, 3];
+
 /// The runs behind the comparison.
 #[derive(Debug, Clone)]
 pub struct Comparison {
@@ -65,6 +72,9 @@ pub struct Comparison {
     pub convoys: Vec<(usize, Vec<RunResult>)>,
     /// paper-fig5 with path + gated per variant (in [`LIMITS`] order), per seed.
     pub limits: Vec<Vec<RunResult>>,
+    /// Per arena of [`ARENAS`], per design of `ARENA_DESIGNS` (the paper's, path +
+    /// gated), the runs per seed.
+    pub arenas: Vec<Vec<Vec<RunResult>>>,
 }
 
 fn design_overrides(mode: &str, filter: &str) -> Vec<Override> {
@@ -104,13 +114,24 @@ pub fn run_comparison(scenarios: &Path, seeds: &[u64], lengths: &[usize]) -> Res
             jobs.push(scenario::load(&fig5, &o, Some(seed))?);
         }
     }
+    for arena in ARENAS {
+        let path = scenarios.join("arenas").join(format!("{arena}.toml"));
+        for d in ARENA_DESIGNS {
+            let (_, mode, filter) = DESIGNS[d];
+            for &seed in seeds {
+                jobs.push(scenario::load(&path, &design_overrides(mode, filter), Some(seed))?);
+            }
+        }
+    }
     let results: Vec<RunResult> = jobs.par_iter().map(|s| simulate(s, 1)).collect::<Result<_, _>>()?;
     let k = seeds.len();
     let mut chunks = results.chunks(k.max(1)).map(<[RunResult]>::to_vec);
     let fig5 = (0..DESIGNS.len()).filter_map(|_| chunks.next()).collect();
     let convoys = lengths.iter().filter_map(|&n| chunks.next().map(|c| (n, c))).collect();
     let limits = (0..LIMITS.len()).filter_map(|_| chunks.next()).collect();
-    Ok(Comparison { seeds: seeds.to_vec(), fig5, convoys, limits })
+    let arenas =
+        ARENAS.iter().map(|_| ARENA_DESIGNS.iter().filter_map(|_| chunks.next()).collect()).collect();
+    Ok(Comparison { seeds: seeds.to_vec(), fig5, convoys, limits, arenas })
 }
 
 fn vals(runs: &[RunResult], robot: &str, key: &str) -> Vec<f64> {
@@ -282,6 +303,40 @@ pub fn write_comparison(
             m("path_deviation_rms_m", 1e3),
             mean(&vals(runs, "leader", "zigzag_rms_m")) * 1e3
         );
+    }
+    let _ = writeln!(md);
+    // arenas of our own
+    let _ = writeln!(
+        md,
+        "## Arenas of our own\n\nscenarios/arenas/, the same seeds, the paper's follower against path + \
+         gated (one leader, one follower; contacts: largest; laps: the follower's smallest share of its \
+         leader's; target lost: largest; path deviation: mean).\n"
+    );
+    let _ = writeln!(
+        md,
+        "| arena | follower | contacts, follower | contacts, leader | laps, follower / leader | \
+         path deviation RMS (mm) | target lost (%) |\n|---|---|---|---|---|---|---|"
+    );
+    for (arena, designs) in ARENAS.iter().zip(&c.arenas) {
+        for (d, runs) in ARENA_DESIGNS.iter().zip(designs) {
+            let laps_share = runs
+                .iter()
+                .map(|r| {
+                    let l = r.metric("leader", "laps").unwrap_or(f64::NAN);
+                    r.metric("follower", "laps").unwrap_or(f64::NAN) / l.max(1e-9)
+                })
+                .fold(f64::INFINITY, f64::min);
+            let _ = writeln!(
+                md,
+                "| {arena} | {} | {} | {} | {:.2} | {:.1} | {:.1} |",
+                DESIGNS[*d].0,
+                max(&vals(runs, "follower", "contacts")),
+                max(&vals(runs, "leader", "contacts")),
+                laps_share,
+                mean(&vals(runs, "follower", "path_deviation_rms_m")) * 1e3,
+                max(&vals(runs, "follower", "target_lost_fraction")) * 100.0
+            );
+        }
     }
     let _ = writeln!(md);
     // targets
