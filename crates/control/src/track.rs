@@ -670,6 +670,15 @@ mod path_tests {
     use crate::RabReading;
     use crate::tracker::OdomPose;
 
+    /// A path follower with the gated tracker, otherwise the defaults.
+    fn path_gated() -> Track {
+        Track::new(TrackParams {
+            mode: TrackMode::Path,
+            mirror_filter: MirrorFilter::Gated,
+            ..Default::default()
+        })
+    }
+
     /// A target driving straight, turning 90 degrees left on an arc of 8 cm, then
     /// straight again; the follower, with perfect readings, integrates its own true
     /// motion. Returns the worst distance to the target's path and the final spacing.
@@ -717,11 +726,7 @@ mod path_tests {
 
     #[test]
     fn path_mode_waits_for_a_smoothed_track() {
-        let mut f = Track::new(TrackParams {
-            mode: TrackMode::Path,
-            mirror_filter: MirrorFilter::Gated,
-            ..Default::default()
-        });
+        let mut f = path_gated();
         // the target far ahead: a path follower would drive, but not on a track younger
         // than the smoothing interval
         let rab = [RabReading { bearing_rad: 0.0, range_m: 0.3, sender: 0 }];
@@ -739,11 +744,7 @@ mod path_tests {
     fn path_mode_keeps_turning_one_way_between_two_walls() {
         // in an acute corner the stronger side alternates: the paper's Fig. 3 turns
         // back and forth, a path follower keeps the side it chose until it is clear
-        let mut f = Track::new(TrackParams {
-            mode: TrackMode::Path,
-            mirror_filter: MirrorFilter::Gated,
-            ..Default::default()
-        });
+        let mut f = path_gated();
         let rab = [RabReading { bearing_rad: 2.5, range_m: 0.3, sender: 0 }];
         let ir = |right: u16, left: u16| {
             let mut v = [50u16; 8];
@@ -776,11 +777,7 @@ mod path_tests {
         let mut ir = [50u16; 8];
         ir[0] = 300;
         let r = Readings { dt_s: 0.032, ir_raw: ir, rab: &rab, self_id: 1 };
-        let mut f = Track::new(TrackParams {
-            mode: TrackMode::Path,
-            mirror_filter: MirrorFilter::Gated,
-            ..Default::default()
-        });
+        let mut f = path_gated();
         let d = f.step(&r);
         assert_eq!((d.mode, d.wheels), (Mode::Avoiding, WheelCommand::default()));
         let mut p = Track::new(TrackParams::default());
@@ -818,11 +815,7 @@ mod path_tests {
         ir[1] = 400;
         let rab = [RabReading { bearing_rad: 0.0, range_m: 0.3, sender: 0 }];
         let r = Readings { dt_s: 0.032, ir_raw: ir, rab: &rab, self_id: 1 };
-        let mut f = Track::new(TrackParams {
-            mode: TrackMode::Path,
-            mirror_filter: MirrorFilter::Gated,
-            ..Default::default()
-        });
+        let mut f = path_gated();
         let d = f.step(&r);
         assert_eq!(d.mode, Mode::Avoiding);
         let forward = |w: WheelCommand| 0.5 * (w.left_rad_s + w.right_rad_s);
@@ -833,11 +826,7 @@ mod path_tests {
         // straight ahead (ps0) it turns on the spot, as Fig. 3 does
         let mut ir = [50u16; 8];
         ir[0] = 400;
-        let mut f = Track::new(TrackParams {
-            mode: TrackMode::Path,
-            mirror_filter: MirrorFilter::Gated,
-            ..Default::default()
-        });
+        let mut f = path_gated();
         let w = f.step(&Readings { dt_s: 0.032, ir_raw: ir, rab: &rab, self_id: 1 }).wheels;
         assert!((forward(w) - TrackParams::default().avoid_forward_rad_s).abs() < 1e-12);
     }
