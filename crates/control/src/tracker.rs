@@ -535,10 +535,8 @@ impl Tracker {
         let mut walls = [((0.0, 0.0), (0.0, 0.0)); MAX_WALLS];
         let mut nw = 0;
         // the follower's own signal also returns from the target's body, along the
-        // target's bearing: such a return is not a wall
-        // (range about the target's less its radius), or a wall behind the target
-        // (farther than the target): a return along the bearing of the track or of
-        // a copy received now, not clearly beyond it, is taken for the target's body
+        // target's bearing and at about its range less its radius: such a return is
+        // not a wall (a wall behind the target, on that bearing, reads farther)
         let sb3 = 3.0 * self.params.bearing_sigma_rad;
         let track = self.initialised.then(|| pose.polar_of(self.position()));
         let near_target = |b: f64, r: f64| {
@@ -552,6 +550,15 @@ impl Tracker {
                 nw += 1;
             }
         }
+        // a copy that appears behind a wall the follower senses cannot have come
+        // straight: it is a mirror image
+        let behind_wall = |d: &RabReading| {
+            let here = pose.point_at(d.bearing_rad, d.range_m);
+            walls[..nw].iter().any(|&(w, n)| {
+                (here.0 - w.0) * n.0 + (here.1 - w.1) * n.1 > BEHIND_WALL_MARGIN_M
+                    && self.behind_is_reliable(pose, w, d.bearing_rad)
+            })
+        };
         let restart = !self.initialised || self.since_update_s > self.params.coast_limit_s;
         let mut rejected = 0u8;
         let mut best: Option<(usize, f64)> = None;
@@ -589,14 +596,7 @@ impl Tracker {
                     dm < self.params.gate && dm < d2_src
                 })
             };
-            // a copy that appears behind a wall the follower senses cannot have come
-            // straight: it is a mirror image
-            let here = pose.point_at(d.bearing_rad, d.range_m);
-            let behind = walls[..nw].iter().any(|&(w, n)| {
-                (here.0 - w.0) * n.0 + (here.1 - w.1) * n.1 > BEHIND_WALL_MARGIN_M
-                    && self.behind_is_reliable(pose, w, d.bearing_rad)
-            });
-            let mirror = if behind {
+            let mirror = if behind_wall(d) {
                 true
             } else if self.initialised && !restart {
                 let pt = [[self.p[0][0], self.p[0][1]], [self.p[1][0], self.p[1][1]]];
@@ -634,14 +634,7 @@ impl Tracker {
         if self.initialised && !restart {
             let nearest = rab
                 .iter()
-                .filter(|d| d.sender == self.target && d.range_m > 1e-6)
-                .filter(|d| {
-                    let here = pose.point_at(d.bearing_rad, d.range_m);
-                    !walls[..nw].iter().any(|&(w, n)| {
-                        (here.0 - w.0) * n.0 + (here.1 - w.1) * n.1 > BEHIND_WALL_MARGIN_M
-                            && self.behind_is_reliable(pose, w, d.bearing_rad)
-                    })
-                })
+                .filter(|d| d.sender == self.target && d.range_m > 1e-6 && !behind_wall(d))
                 .min_by(|a, b| a.range_m.total_cmp(&b.range_m));
             if let Some(d) = nearest {
                 let z = self.bearing_innovation_sd(pose, d);
