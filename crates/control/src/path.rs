@@ -127,9 +127,7 @@ impl Trail {
         }
         None
     }
-}
 
-impl Trail {
     /// Corner-aware look-ahead: the farthest point up to `ahead_m` along the trail
     /// from `c` on segment `k` such that the trail between them stays within `tol_m`
     /// of the straight chord (so a goal does not cut a corner the target turned),
@@ -142,23 +140,29 @@ impl Trail {
         min_m: f64,
         tol_m: f64,
     ) -> Option<(f64, f64)> {
-        // the trail's vertices from c on, with their arc length, up to ahead_m
+        // one walk: the trail's vertices from c on with their arc length, and the
+        // point `ahead_m` along (as `Trail::ahead` finds it)
         const MAX: usize = 64;
         let mut pts = [((0.0, 0.0), 0.0); MAX];
         let mut n = 0;
-        let mut along = 0.0;
-        let mut from = c;
+        let (mut left, mut along, mut from) = (ahead_m, 0.0, c);
+        let mut end = None;
         for j in k + 1..self.len {
             let to = self.get(j);
-            along += dist(from, to);
-            from = to;
-            if along >= ahead_m || n == MAX {
+            let l = dist(from, to);
+            if l >= left && l > 0.0 {
+                let u = left / l;
+                end = Some((from.0 + u * (to.0 - from.0), from.1 + u * (to.1 - from.1)));
                 break;
             }
-            pts[n] = (to, along);
-            n += 1;
+            left -= l;
+            along += l;
+            from = to;
+            if n < MAX {
+                pts[n] = (to, along);
+                n += 1;
+            }
         }
-        let end = self.ahead(k, c, ahead_m);
         // candidates, farthest first: the look-ahead point, then each vertex
         let straight =
             |g: (f64, f64), upto: usize| pts[..upto].iter().all(|&(q, _)| segment_distance(c, g, q) <= tol_m);

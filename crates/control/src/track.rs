@@ -559,19 +559,13 @@ impl Controller for Track {
                     // the point `lag` periods old becomes final; the younger ones are
                     // re-estimated from every detection since, each period
                     self.trail.reset_tail();
-                    let mut hist = [(0.0, 0.0); HISTORY];
-                    let mut n = 0;
-                    self.tracker.smoothed_history(|k, q| {
-                        if k <= lag {
-                            hist[k] = q;
-                            n = n.max(k + 1);
-                        }
-                    });
+                    let mut recent = [(0.0, 0.0); HISTORY];
+                    let n = self.tracker.smoothed_recent(lag, |k, q| recent[k] = q);
                     if n > lag {
-                        self.trail.push(hist[lag]);
+                        self.trail.push(recent[lag]);
                         self.trail.commit();
                     }
-                    for &q in hist[..n.min(lag)].iter().rev() {
+                    for &q in recent[..n.min(lag)].iter().rev() {
                         self.trail.push(q);
                     }
                 }

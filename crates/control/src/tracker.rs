@@ -228,14 +228,18 @@ impl Tracker {
         at_lag
     }
 
-    /// Fixed-interval smoothing of the whole history: calls `f(lag, position)` for
-    /// every remembered period, newest (`lag` 0) first, each estimate given every
-    /// detection of the history. A path follower re-estimates the path ahead of it
-    /// this way each period, so a point keeps improving until it is remembered.
-    pub fn smoothed_history(&self, f: impl FnMut(usize, (f64, f64))) {
-        if self.hist_len > 0 {
-            self.smooth_back(self.hist_len - 1, f);
+    /// Smoothing of the last periods: calls `f(lag, position)` for the periods up to
+    /// `lag` back (fewer while the track is younger), newest (`lag` 0) first, each
+    /// estimate given every detection since it; returns how many it reported. A
+    /// path follower re-estimates the path ahead of it this way each period, so a
+    /// point keeps improving until it is remembered.
+    pub fn smoothed_recent(&self, lag: usize, f: impl FnMut(usize, (f64, f64))) -> usize {
+        if self.hist_len == 0 {
+            return 0;
         }
+        let lag = lag.min(self.hist_len - 1);
+        self.smooth_back(lag, f);
+        lag + 1
     }
 
     /// The Rauch-Tung-Striebel backward pass from the newest period to `lag` periods
@@ -386,22 +390,21 @@ impl Tracker {
     /// noise of 0.3 (the weighted mean of a lognormal), so the follower held about
     /// 3 cm more than `D`.
     fn update_polar(&mut self, pose: &OdomPose, d: &RabReading) {
-        let (dx, dy) = (self.x[0] - pose.x, self.x[1] - pose.y);
-        let rho2 = dx * dx + dy * dy;
-        if rho2 < 1e-6 || d.range_m < 1e-6 {
+        let Some((h, nu)) = polar_innovation(pose, d, self.position()) else {
             // on top of the follower: bearing is undefined, update in the plane
             let z = pose.point_at(d.bearing_rad, d.range_m);
             let r = self.meas_cov(pose, d.bearing_rad, d.range_m);
             self.update_with(PLANE, (z.0 - self.x[0], z.1 - self.x[1]), r);
             return;
-        }
-        let h = [[-dy / rho2, dx / rho2, 0.0, 0.0], [dx / rho2, dy / rho2, 0.0, 0.0]];
-        let nu = (
-            wrap_angle(d.bearing_rad - (atan2(dy, dx) - pose.theta)),
-            libm::log(d.range_m) - 0.5 * libm::log(rho2),
-        );
+        };
+        let h = [[h[0][0], h[0][1], 0.0, 0.0], [h[1][0], h[1][1], 0.0, 0.0]];
+        self.update_with(h, nu, self.polar_noise());
+    }
+
+    /// The measurement covariance in bearing and log-range, `diag(sigma_b^2, sigma_lnr^2)`.
+    fn polar_noise(&self) -> [[f64; 2]; 2] {
         let (sb, sr) = (self.params.bearing_sigma_rad, self.params.log_range_sigma);
-        self.update_with(h, nu, [[sb * sb, 0.0], [0.0, sr * sr]]);
+        [[sb * sb, 0.0], [0.0, sr * sr]]
     }
 
     fn init(&mut self, z: (f64, f64), r: [[f64; 2]; 2]) {
@@ -449,16 +452,14 @@ impl Tracker {
     /// Bearing innovation of a detection against the track, in standard deviations
     /// of its predicted spread (`H P H' + R`, bearing part).
     fn bearing_innovation_sd(&self, pose: &OdomPose, d: &RabReading) -> f64 {
-        let (dx, dy) = (self.x[0] - pose.x, self.x[1] - pose.y);
-        let rho2 = dx * dx + dy * dy;
-        if rho2 < 1e-6 {
+        let Some((h, nu)) = polar_innovation(pose, d, self.position()) else {
             return 0.0;
-        }
-        let h = [-dy / rho2, dx / rho2];
+        };
+        let h = h[0];
         let sb = self.params.bearing_sigma_rad;
         let var =
             sb * sb + (0..2).map(|a| (0..2).map(|b| h[a] * self.p[a][b] * h[b]).sum::<f64>()).sum::<f64>();
-        wrap_angle(d.bearing_rad - (atan2(dy, dx) - pose.theta)) / sqrt(var)
+        nu.0 / sqrt(var)
     }
 
     /// Squared Mahalanobis distance of a detection from the track, in bearing and
@@ -471,14 +472,10 @@ impl Tracker {
     /// Squared Mahalanobis distance, in bearing and log-range, between a detection
     /// and a point `q` of position covariance `pq` seen from `pose`.
     fn mahalanobis(&self, pose: &OdomPose, d: &RabReading, q: (f64, f64), pq: [[f64; 2]; 2]) -> f64 {
-        let (dx, dy) = (q.0 - pose.x, q.1 - pose.y);
-        let rho2 = dx * dx + dy * dy;
-        if rho2 < 1e-6 || d.range_m < 1e-6 {
+        let Some((h, nu)) = polar_innovation(pose, d, q) else {
             return self.polar_d2(pose, d, q);
-        }
-        let h = [[-dy / rho2, dx / rho2], [dx / rho2, dy / rho2]];
-        let (sb, sr) = (self.params.bearing_sigma_rad, self.params.log_range_sigma);
-        let mut sm = [[sb * sb, 0.0], [0.0, sr * sr]];
+        };
+        let mut sm = self.polar_noise();
         for (i, row) in sm.iter_mut().enumerate() {
             for (j, v) in row.iter_mut().enumerate() {
                 *v += (0..2).map(|a| (0..2).map(|b| h[i][a] * pq[a][b] * h[j][b]).sum::<f64>()).sum::<f64>();
@@ -488,10 +485,6 @@ impl Tracker {
         if det <= 1e-18 {
             return f64::INFINITY;
         }
-        let nu = (
-            wrap_angle(d.bearing_rad - (atan2(dy, dx) - pose.theta)),
-            libm::log(d.range_m) - 0.5 * libm::log(rho2),
-        );
         (sm[1][1] * nu.0 * nu.0 - 2.0 * sm[0][1] * nu.0 * nu.1 + sm[0][0] * nu.1 * nu.1) / det
     }
 
@@ -663,6 +656,27 @@ impl Tracker {
             }
         }
     }
+}
+
+/// The Jacobian of `(bearing, ln range)` with respect to a point's position.
+type Jacobian2 = [[f64; 2]; 2];
+
+/// A detection against an odometry point `q` seen from `pose`, in bearing and
+/// log-range: the Jacobian of `(bearing, ln range)` with respect to `q`'s position
+/// and the innovation `(wrap(b - b_q), ln r - ln r_q)`; `None` within 1 mm of the
+/// follower (no bearing) or for a zero range.
+fn polar_innovation(pose: &OdomPose, d: &RabReading, q: (f64, f64)) -> Option<(Jacobian2, (f64, f64))> {
+    let (dx, dy) = (q.0 - pose.x, q.1 - pose.y);
+    let rho2 = dx * dx + dy * dy;
+    if rho2 < 1e-6 || d.range_m < 1e-6 {
+        return None;
+    }
+    let h = [[-dy / rho2, dx / rho2], [dx / rho2, dy / rho2]];
+    let nu = (
+        wrap_angle(d.bearing_rad - (atan2(dy, dx) - pose.theta)),
+        libm::log(d.range_m) - 0.5 * libm::log(rho2),
+    );
+    Some((h, nu))
 }
 
 /// Inverse of a 4x4 matrix by Gauss-Jordan elimination with partial pivoting, or

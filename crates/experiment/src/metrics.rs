@@ -177,9 +177,6 @@ impl Stat {
 #[derive(Debug, Clone)]
 struct WallAcc {
     distance_m: f64,
-    contour: Contour,
-    last_s: f64,
-    progress: f64,
     err: Stat,
     straight: Stat,
     /// The signed wall distance error `e` on straight stretches, as (step, m), `e`
@@ -233,7 +230,8 @@ struct RobotAcc {
     min_clearance: f64,
     wall: Option<WallAcc>,
     follow: Option<FollowAcc>,
-    /// A follower's progress along the wall contour nearest its start, for its laps.
+    /// A wall follower's or follower's progress along the wall contour nearest its
+    /// start, for its laps.
     lap: Option<LapAcc>,
 }
 
@@ -246,6 +244,13 @@ struct LapAcc {
 }
 
 impl LapAcc {
+    /// Follows the robot at `p` along the contour.
+    fn advance(&mut self, p: Vec2) {
+        let s = self.contour.project(p).1;
+        self.progress += self.contour.delta(self.last_s, s);
+        self.last_s = s;
+    }
+
     fn laps(&self) -> f64 {
         if self.contour.loop_len() > 0.0 { self.progress.abs() / self.contour.loop_len() } else { 0.0 }
     }
@@ -300,27 +305,19 @@ impl Metrics {
             .enumerate()
             .map(|(i, (r, role))| {
                 let wall = match role {
-                    Role::WallFollower { distance_m } => {
-                        let p = r.pose.position();
-                        let nearest =
-                            contours.iter().min_by(|a, b| a.project(p).0.total_cmp(&b.project(p).0)).cloned();
-                        nearest.map(|contour| WallAcc {
-                            distance_m: *distance_m,
-                            last_s: contour.project(p).1,
-                            contour,
-                            progress: 0.0,
-                            err: Stat::default(),
-                            straight: Stat::default(),
-                            straight_series: Vec::new(),
-                        })
-                    }
+                    Role::WallFollower { distance_m } if !contours.is_empty() => Some(WallAcc {
+                        distance_m: *distance_m,
+                        err: Stat::default(),
+                        straight: Stat::default(),
+                        straight_series: Vec::new(),
+                    }),
                     _ => None,
                 };
                 let follow = matches!(role, Role::Follower { .. }).then(|| FollowAcc {
                     zone_m: CORNER_ZONE_M + chain_offset(world, roles, i),
                     ..Default::default()
                 });
-                let lap = matches!(role, Role::Follower { .. })
+                let lap = matches!(role, Role::WallFollower { .. } | Role::Follower { .. })
                     .then(|| {
                         let p = r.pose.position();
                         contours.iter().min_by(|a, b| a.project(p).0.total_cmp(&b.project(p).0)).cloned()
@@ -383,6 +380,9 @@ impl Metrics {
             let body_len = self.body_length[i];
             let role = self.robots[i].role;
             self.robots[i].min_clearance = self.robots[i].min_clearance.min(st.clearance_m);
+            if let Some(lap) = self.robots[i].lap.as_mut() {
+                lap.advance(p);
+            }
             match role {
                 Role::WallFollower { .. } => {
                     let wd = self.wall_distance(p);
@@ -400,17 +400,9 @@ impl Metrics {
                             // signed: positive when farther from the wall than R
                             acc.straight_series.push((step, e));
                         }
-                        let s = acc.contour.project(p).1;
-                        acc.progress += acc.contour.delta(acc.last_s, s);
-                        acc.last_s = s;
                     }
                 }
                 Role::Follower { target, distance_m } => {
-                    if let Some(lap) = self.robots[i].lap.as_mut() {
-                        let s = lap.contour.project(p).1;
-                        lap.progress += lap.contour.delta(lap.last_s, s);
-                        lap.last_s = s;
-                    }
                     let tp = states[target].pose.position();
                     let trail = recent(&self.trails[target]);
                     let dev = polyline_distance(trail, p);
@@ -538,9 +530,6 @@ impl Metrics {
             m.insert("contacts".into(), json!(st.contacts));
             m.insert("min_clearance_m".into(), json!(acc.min_clearance.min(st.clearance_m)));
             if let Some(w) = &acc.wall {
-                let laps =
-                    if w.contour.loop_len() > 0.0 { w.progress.abs() / w.contour.loop_len() } else { 0.0 };
-                m.insert("laps".into(), json!(laps));
                 m.insert("wall_distance_error_rms_m".into(), json!(w.err.rms()));
                 m.insert("wall_distance_error_max_m".into(), json!(w.err.max()));
                 m.insert("straight_wall_distance_error_rms_m".into(), json!(w.straight.rms()));
