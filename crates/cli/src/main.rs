@@ -1,6 +1,9 @@
 //! `wallfollow`: the command-line tool. Thin: argument parsing, exit codes and
 //! progress only; the work is in the library crates.
 #![forbid(unsafe_code)]
+// The doc comments on the clap types below are the `--help` text, written for a
+// terminal: `<id>` and `<METRIC>` there are placeholders, not HTML.
+#![allow(rustdoc::invalid_html_tags)]
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};

@@ -2,54 +2,10 @@
 //! turn it into the simulator's [`WorldSpec`] plus one controller per robot.
 //!
 //! # Format
-//! ```toml
-//! name = "paper-fig4"                 # required
-//! description = "..."                 # optional
-//! [experiment]
-//! duration_s = 120.0                  # required, > 0
-//! seed = 7                            # required, integer >= 0
-//! dt_s = 0.032                        # optional (0.032), > 0, <= duration_s
-//! [[arena.walls]]                     # at least one wall
-//! points = [[0.0, 0.0], [1.2, 0.0], [1.2, 0.9], [0.0, 0.9]]   # m, >= 2 points
-//! closed = true                       # default false; closed needs >= 3 points
-//! [[robots]]                          # at least one robot; names unique
-//! name = "leader"
-//! pose = [0.30, 0.075, 0.0]           # x m, y m, heading rad
-//! controller = "wall_follow"          # "wall_follow" | "track" | "braitenberg"
-//! motor_gain = [1.0, 1.0]             # optional (left, right), > 0
-//! color = "red"                       # optional: a colour name or "#rrggbb"
-//! [robots.body]                       # optional: radius_m, wheel_radius_m, axle_m, max_wheel_rad_s
-//! [robots.wall_follow]                # only for controller = "wall_follow"
-//! side = "right"                      # "left" | "right"
-//! distance_m = 0.05                   # R, > 0
-//! # forward_rad_s, kp_phi, kd_phi, kp_r, kd_r, search_turn_rad_s, lost_hold_s
-//! [robots.track]                      # required for controller = "track"
-//! target = "leader"                   # required
-//! distance_m = 0.10                   # D, > 0
-//! ir_threshold = 150                  # integer in 0..=4095
-//! mirror_filter = "farther"           # "none" | "farther" | "gated"
-//! mode = "pursuit"                    # "pursuit" | "path"; path mode: lookahead_m, turn_gain,
-//!                                     # smoothing_s
-//! # kp_phi, kd_phi, kp_d, kd_d, avoid_forward_rad_s, avoid_turn_rad_s, search_turn_rad_s,
-//! # lost_hold_s
-//! [robots.braitenberg]                # only for controller = "braitenberg": bias, max_speed_m_s
-//! [sensors.ir]
-//! noise_scale = 1.0                   # >= 0
-//! body_reflection = 0.5               # in (0, 1]
-//! [media.rab]
-//! enabled = true
-//! reflections = true                 # reflected copies of other robots' messages
-//! own_returns = true                  # a robot's own signal returned by walls (wall sensing)
-//! range_m = 0.8                       # > 0
-//! wall_reflectivity = 0.7             # in (0, 1]
-//! body_reflectivity = 0.7             # in [0, 1]
-//! bearing_noise_deg = 2.0             # >= 0
-//! range_noise = "inverse"             # "inverse" | "measured"
-//! range_noise_sigma = 0.3             # >= 0, used by "inverse"
-//! own_range_sigma = 0.03              # >= 0
-//! loss_probability = 0.05             # in [0, 1)
-//! max_messages = 0                    # integer >= 0, 0 = no cap
-//! ```
+//! The file format (every table and field, units, defaults and ranges) is documented
+//! once, in the repository's `docs/scenarios.md`; the private `raw` module's types
+//! mirror it one to one.
+//!
 //! Every table rejects unknown fields. Controller parameters that depend on the
 //! body (the wall follower's body radius and wheel limit, the follower's wheel
 //! limit, the Braitenberg wheel radius) are taken from the robot's `[robots.body]`.

@@ -1,5 +1,6 @@
 //! One e-puck following the walls of an L-notched room (paper Fig. 4), printing how
-//! far its rim stays from the walls. Run: `cargo run -p wallfollow-sim --example leader`.
+//! far its rim stays from the walls, and failing if it touches one or strays from its
+//! set point. Run: `cargo run -p wallfollow-sim --example leader`.
 use wallfollow_control::{WallFollow, WallFollowParams};
 use wallfollow_sim::{
     BodyParams, IrParams, Pose, RabParams, RobotSpec, Simulation, Vec2, WallSpec, WorldSpec,
@@ -55,4 +56,10 @@ fn main() {
         min_c,
         st.contacts
     );
+    // The example doubles as a smoke test (`.ci/run` runs it): the paper's Fig. 4
+    // leader keeps to its 5 cm set point without touching a wall.
+    let rms = (sum2 / n as f64).sqrt();
+    assert!(st.contacts == 0, "the leader touched a wall {} times", st.contacts);
+    assert!(min_c > 0.02, "the leader came within {min_c:.4} m of a wall");
+    assert!(rms < 0.01, "wall distance error {rms:.4} m RMS, expected under 1 cm");
 }
