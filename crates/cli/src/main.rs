@@ -9,11 +9,13 @@ use anyhow::Context;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use wallfollow_experiment::perf;
-use wallfollow_experiment::report::{ReportError, run_paper_study, write_paper_report};
+use wallfollow_campaign::{self as sweep, SweepError};
+use wallfollow_experiment::report::paper::{run_paper_study, write_paper_report};
+use wallfollow_experiment::report::{ReportError, bench, compare, performance as perf};
 use wallfollow_experiment::run::{RunOptions, run_to_dir};
 use wallfollow_experiment::scenario::{self, ScenarioError};
-use wallfollow_experiment::sweep::{self, SweepError};
+
+mod progress;
 
 /// Multi-robot wall following on simulated e-puck robots, after "Wall-following
 /// Control of Multi-Robot Based on Moving Target Tracking and Obstacle Avoidance".
@@ -247,7 +249,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             if robots == 0 || !(sim_seconds.is_finite() && sim_seconds > 0.0) {
                 anyhow::bail!("--robots must be >= 1 and --sim-seconds > 0");
             }
-            let v = wallfollow_experiment::bench::swarm(robots, sim_seconds, threads, rab)?;
+            let v = bench::swarm(robots, sim_seconds, threads, rab)?;
             println!("{v}");
             Ok(())
         }
@@ -255,10 +257,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             if seeds.is_empty() {
                 anyhow::bail!("--seeds: give at least one seed");
             }
-            let c = wallfollow_experiment::compare::run_comparison(&scenarios, &seeds, &[2, 3, 5, 10])?;
+            let c = compare::run_comparison(&scenarios, &seeds, &[2, 3, 5, 10])?;
             let seed_list: Vec<String> = seeds.iter().map(u64::to_string).collect();
             let command = format!("wallfollow report compare --seeds {}", seed_list.join(","));
-            let checks = wallfollow_experiment::compare::write_comparison(&c, &docs, &command)?;
+            let checks = compare::write_comparison(&c, &docs, &command)?;
             let mut missed = 0;
             for (t, ok) in &checks {
                 println!("[{}] {t}", if *ok { "met" } else { "MISSED" });
@@ -425,7 +427,7 @@ fn sweep_command(a: SweepArgs) -> anyhow::Result<()> {
     if let Some(text) = &a.shard {
         opts.shard = sweep::Shard::parse_for(text, &a.spec)?;
     }
-    let r = sweep::run_sweep(&spec, &a.out, &opts, &sweep::Bar::new())?;
+    let r = sweep::run_sweep(&spec, &a.out, &opts, &progress::Bar::new())?;
     let per_run = |s: f64| if r.ran > 0 { s / r.ran as f64 * 1e3 } else { 0.0 };
     println!(
         "{}: {} runs (shard {}): {} run now, {} already done, {} failed; {:.2} s with {} jobs \

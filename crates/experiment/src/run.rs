@@ -6,12 +6,12 @@
 //! never destroys the outputs of an earlier one.
 
 use crate::metrics::{Metrics, Role};
-use crate::plot::{self, PlotRobot, TrajectoryPlot};
 use crate::scenario::{ControllerSpec, Scenario};
 use serde_json::{Map, Value, json};
 use std::fs;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use wallfollow_plot::{self as plot, PlotRobot, TrajectoryPlot};
 use wallfollow_sim::{BoxedController, Provenance, SimError, Simulation};
 
 /// Errors while running (not input errors: those are found before a run starts).

@@ -4,4 +4,3 @@
 mod convoy;
 mod own_arenas;
 mod paper;
-mod sweep;

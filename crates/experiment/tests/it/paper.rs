@@ -2,7 +2,7 @@
 //! leader, and the paper's findings (a)-(f) of sections 4.3-4.4.
 
 use std::path::PathBuf;
-use wallfollow_experiment::report::{PaperStudy, Variant, run_paper_study};
+use wallfollow_experiment::report::paper::{PaperStudy, Variant, run_paper_study};
 use wallfollow_experiment::run::simulate;
 use wallfollow_experiment::scenario;
 

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use crate::plot::{self, BarPlot, Series, XyPlot};
+use wallfollow_plot::{self as plot, BarPlot, Series, XyPlot};
 
 use super::SweepError;
 use super::journal::RESULTS;

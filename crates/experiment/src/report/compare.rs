@@ -3,7 +3,6 @@
 //! over several seeds, and convoys of growing length (string gains against N), with
 //! the targets of the issue checked. Writes docs/compare.md and its figures.
 
-use crate::plot::{self, BarPlot, Series, XyPlot};
 use crate::report::ReportError;
 use crate::run::{RunResult, simulate};
 use crate::scenario::{self, Override, Scenario};
@@ -11,6 +10,7 @@ use crate::stats::{max, mean, quartiles};
 use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::path::Path;
+use wallfollow_plot::{self as plot, BarPlot, Series, XyPlot};
 
 /// The four follower designs compared.
 pub const DESIGNS: [(&str, &str, &str); 4] = [

@@ -10,7 +10,7 @@ use rayon::prelude::*;
 use toml_edit::{Item, Key, Table, Value};
 
 use super::SweepError;
-use crate::scenario::{self, Override, Scenario, ScenarioError};
+use wallfollow_experiment::scenario::{self, Override, Scenario, ScenarioError};
 
 /// Keys allowed at the top of a spec.
 const TOP_KEYS: [&str; 6] = ["base", "description", "seeds", "replicates", "set", "grid"];

@@ -31,7 +31,7 @@
 //!   scenario order, then `convoy.*` and other groups; metrics sorted), then `error`;
 //! - `timing.csv`: host and seconds spent per run (kept out of results.csv so that
 //!   it is byte-identical on any machine);
-//! - `runs/<id>/` with `--keep-runs`: each run's full outputs ([`crate::run::run_to_dir`]).
+//! - `runs/<id>/` with `--keep-runs`: each run's full outputs ([`wallfollow_experiment::run::run_to_dir`]).
 //!
 //! Killing a sweep at any moment leaves whole rows only; running it again skips the
 //! runs in the journal. [`merge()`] joins shard directories, [`slurm`] writes
@@ -46,13 +46,13 @@ mod spec;
 
 use std::path::PathBuf;
 
-pub use exec::{Bar, Progress, Quiet, SweepOptions, SweepReport, run_sweep};
+pub use exec::{Progress, Quiet, SweepOptions, SweepReport, run_sweep};
 pub use journal::{Manifest, Record, Status};
 pub use merge::{MergeReport, merge};
 pub use plot::{PlotRequest, plot};
 pub use spec::{Level, Param, RunPlan, Shard, Spec, replicate_seeds};
 
-use crate::scenario::ScenarioError;
+use wallfollow_experiment::scenario::ScenarioError;
 
 /// Why a sweep, a merge or a plot could not be done. [`SweepError::is_input`] tells
 /// input errors (the command line exits 2, nothing ran) from the rest.
@@ -132,7 +132,7 @@ pub enum SweepError {
     },
     /// Drawing a plot failed.
     #[error("{0}")]
-    Plot(#[from] crate::plot::PlotError),
+    Plot(#[from] wallfollow_plot::PlotError),
     /// Starting the worker threads, or submitting to Slurm, failed.
     #[error("{0}")]
     Other(String),

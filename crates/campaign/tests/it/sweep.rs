@@ -4,7 +4,7 @@
 
 use std::fs;
 use std::path::{Path, PathBuf};
-use wallfollow_experiment::sweep::{self, Quiet, Shard, Spec, SweepOptions};
+use wallfollow_campaign::{self as sweep, Quiet, Shard, Spec, SweepOptions};
 
 struct Tmp(PathBuf);
 

@@ -1,0 +1,341 @@
+//! The paper's findings, measured: runs the shipped paper scenarios over several
+//! seeds, checks each finding of sections 4.2-4.4, and writes the findings table and
+//! the figures into the docs (`wallfollow report paper`), so the docs never hold a
+//! hand-typed number.
+
+use super::ReportError;
+use crate::run::{RunResult, simulate, write_trajectory_plots};
+use crate::scenario::{self, Override, Scenario};
+use crate::stats::{max, mean, min};
+use rayon::prelude::*;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// One configuration of the two-robot experiment.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variant {
+    /// The paper's controller: reflections on, farther-target filter (section 4.4).
+    Paper,
+    /// Reflections on, no filter.
+    NoFilter,
+    /// No reflections between robots (farther filter kept; it has nothing to drop).
+    NoReflections,
+}
+
+impl Variant {
+    /// All variants, in report order.
+    pub const ALL: [Variant; 3] = [Variant::Paper, Variant::NoFilter, Variant::NoReflections];
+
+    /// Column label.
+    pub fn label(self) -> &'static str {
+        match self {
+            Variant::Paper => "reflections, farther filter (paper)",
+            Variant::NoFilter => "reflections, no filter",
+            Variant::NoReflections => "no reflections",
+        }
+    }
+
+    /// The overrides applied to paper-fig5.toml.
+    pub fn overrides(self) -> Vec<Override> {
+        let o = |path: &str, value: &str| Override { path: path.into(), value: value.into() };
+        match self {
+            Variant::Paper => vec![],
+            Variant::NoFilter => vec![o("robots.follower.track.mirror_filter", "none")],
+            Variant::NoReflections => vec![o("media.rab.reflections", "false")],
+        }
+    }
+}
+
+/// The runs behind the report.
+#[derive(Debug, Clone)]
+pub struct PaperStudy {
+    /// Seeds used.
+    pub seeds: Vec<u64>,
+    /// paper-fig4 per seed.
+    pub fig4: Vec<RunResult>,
+    /// paper-fig5 per variant (in [`Variant::ALL`] order), per seed.
+    pub fig5: Vec<Vec<RunResult>>,
+}
+
+/// Runs paper-fig4 and the paper-fig5 variants from `scenarios` over `seeds`, in
+/// parallel (each run is independent and deterministic).
+pub fn run_paper_study(scenarios: &Path, seeds: &[u64]) -> Result<PaperStudy, ReportError> {
+    let fig4_path = scenarios.join("paper-fig4.toml");
+    let fig5_path = scenarios.join("paper-fig5.toml");
+    let mut jobs: Vec<Scenario> = Vec::new();
+    for &seed in seeds {
+        jobs.push(scenario::load(&fig4_path, &[], Some(seed))?);
+    }
+    for v in Variant::ALL {
+        for &seed in seeds {
+            jobs.push(scenario::load(&fig5_path, &v.overrides(), Some(seed))?);
+        }
+    }
+    let mut results: Vec<RunResult> =
+        jobs.par_iter().map(|s| simulate(s, 1)).collect::<Result<Vec<_>, _>>()?;
+    let n = seeds.len();
+    let fig5 = results.split_off(n).chunks(n).map(<[RunResult]>::to_vec).collect();
+    Ok(PaperStudy { seeds: seeds.to_vec(), fig4: results, fig5 })
+}
+
+/// Values of one metric over seeds.
+fn values(runs: &[RunResult], robot: &str, metric: &str) -> Vec<f64> {
+    runs.iter().map(|r| r.metric(robot, metric).unwrap_or(f64::NAN)).collect()
+}
+
+/// One finding of the paper, checked.
+#[derive(Debug, Clone)]
+pub struct Finding {
+    /// Short id (a-f as in the issue, L for the leader).
+    pub id: &'static str,
+    /// What the paper says.
+    pub claim: &'static str,
+    /// Whether the measurement agrees.
+    pub holds: bool,
+    /// The numbers behind it.
+    pub evidence: String,
+}
+
+impl PaperStudy {
+    fn v(&self, v: Variant) -> &[RunResult] {
+        let i = Variant::ALL.iter().position(|x| *x == v).unwrap_or(0);
+        &self.fig5[i]
+    }
+
+    /// Mean of a follower metric over seeds for a variant.
+    pub fn follower_mean(&self, v: Variant, metric: &str) -> f64 {
+        mean(&values(self.v(v), "follower", metric))
+    }
+
+    /// Checks the findings.
+    pub fn findings(&self) -> Vec<Finding> {
+        let mut out = Vec::new();
+        let f4 = |m: &str| values(&self.fig4, "leader", m);
+        let (laps, srms, emax, c4) = (
+            f4("laps"),
+            f4("straight_wall_distance_error_rms_m"),
+            f4("wall_distance_error_max_m"),
+            f4("contacts"),
+        );
+        out.push(Finding {
+            id: "L",
+            claim: "Fig. 4: the leader follows the walls well at straight walls and at convex and concave corners \
+                    (target: >= 2 laps, no contact, straight RMS <= 5 mm, max <= 25 mm)",
+            holds: min(&laps) >= 2.0 && max(&c4) == 0.0 && max(&srms) <= 0.005 && max(&emax) <= 0.025,
+            evidence: format!(
+                "laps min {:.2}; contacts max {}; straight RMS max {:.1} mm; max error max {:.1} mm",
+                min(&laps),
+                max(&c4),
+                max(&srms) * 1e3,
+                max(&emax) * 1e3
+            ),
+        });
+        let paper = self.v(Variant::Paper);
+        let contacts =
+            max(&values(paper, "leader", "contacts")).max(max(&values(paper, "follower", "contacts")));
+        out.push(Finding {
+            id: "a",
+            claim: "No contacts for leader or follower over the whole run (paper controller)",
+            holds: contacts == 0.0,
+            evidence: format!("largest contact count over seeds and robots: {contacts}"),
+        });
+        let zz = |v| self.follower_mean(v, "zigzag_rms_m");
+        let rev = |v| self.follower_mean(v, "turn_reversals_per_m");
+        let ml = |v| self.follower_mean(v, "mirror_lock_fraction");
+        let (zp, zn, zo) = (zz(Variant::Paper), zz(Variant::NoFilter), zz(Variant::NoReflections));
+        let (rp, rn, ro) = (rev(Variant::Paper), rev(Variant::NoFilter), rev(Variant::NoReflections));
+        let (mp, mn) = (ml(Variant::Paper), ml(Variant::NoFilter));
+        out.push(Finding {
+            id: "b",
+            claim: "With reflections and no filter the follower locks onto mirror targets part of the time and \
+                    zigzags on straight walls",
+            holds: mn > 0.05 && zn > zo && rn > ro,
+            evidence: format!(
+                "mirror lock {:.1}%; zigzag {:.2} mm vs {:.2} mm without reflections; turn reversals {:.1}/m vs {:.1}/m",
+                mn * 100.0,
+                zn * 1e3,
+                zo * 1e3,
+                rn,
+                ro
+            ),
+        });
+        out.push(Finding {
+            id: "c",
+            claim: "The farther-target filter reduces the zigzag but does not remove it",
+            holds: zp < zn && zp > zo && rp < rn && rp > ro && mp < mn && mp > 0.0,
+            evidence: format!(
+                "zigzag {:.2} mm (no filter {:.2}, no reflections {:.2}); reversals {:.1}/m ({:.1}, {:.1}); \
+                 mirror lock {:.1}% (no filter {:.1}%)",
+                zp * 1e3,
+                zn * 1e3,
+                zo * 1e3,
+                rp,
+                rn,
+                ro,
+                mp * 100.0,
+                mn * 100.0
+            ),
+        });
+        let mo = max(&values(self.v(Variant::NoReflections), "follower", "mirror_lock_fraction"));
+        out.push(Finding {
+            id: "d",
+            claim: "Without reflections the zigzag drops further and mirror lock is exactly 0",
+            holds: mo == 0.0 && zo < zp && ro < rp,
+            evidence: format!("mirror lock max {mo}; zigzag {:.2} mm; reversals {:.1}/m", zo * 1e3, ro),
+        });
+        let (ac, as_) = (
+            self.follower_mean(Variant::Paper, "convex_avoidance_fraction"),
+            self.follower_mean(Variant::Paper, "straight_avoidance_fraction"),
+        );
+        out.push(Finding {
+            id: "e",
+            claim: "The follower uses obstacle avoidance at convex corners",
+            holds: ac > 0.0 && ac > as_,
+            evidence: format!(
+                "avoiding {:.1}% of the time near convex corners vs {:.1}% on straight walls",
+                ac * 100.0,
+                as_ * 100.0
+            ),
+        });
+        let (dc, ds) = (
+            self.follower_mean(Variant::Paper, "concave_path_deviation_max_m"),
+            self.follower_mean(Variant::Paper, "straight_path_deviation_max_m"),
+        );
+        out.push(Finding {
+            id: "f",
+            claim: "At concave corners the follower cuts inside the leader's path",
+            holds: dc > ds,
+            evidence: format!(
+                "largest deviation from the leader's path {:.1} mm near concave corners vs {:.1} mm on straights",
+                dc * 1e3,
+                ds * 1e3
+            ),
+        });
+        out
+    }
+}
+
+/// Metrics shown in the report's follower table: (key, label, scale, unit).
+const FOLLOWER_ROWS: [(&str, &str, f64, &str); 12] = [
+    ("contacts", "contacts, largest", 1.0, ""),
+    ("zigzag_rms_m", "zigzag RMS", 1e3, "mm"),
+    ("turn_reversals_per_m", "turn reversals", 1.0, "/m"),
+    ("mirror_lock_fraction", "mirror lock", 100.0, "%"),
+    ("avoidance_fraction", "avoidance", 100.0, "%"),
+    ("convex_avoidance_fraction", "avoidance near convex corners", 100.0, "%"),
+    ("spacing_error_rms_m", "spacing error RMS", 1e3, "mm"),
+    ("path_deviation_rms_m", "path deviation RMS", 1e3, "mm"),
+    ("straight_path_deviation_max_m", "path deviation max, straights", 1e3, "mm"),
+    ("concave_path_deviation_max_m", "path deviation max, concave corners", 1e3, "mm"),
+    ("convex_path_deviation_max_m", "path deviation max, convex corners", 1e3, "mm"),
+    ("min_clearance_m", "min clearance, smallest", 1e3, "mm"),
+];
+
+fn cell(v: &[f64], key: &str, scale: f64) -> String {
+    match key {
+        "contacts" => format!("{}", max(v)),
+        "min_clearance_m" => format!("{:.1}", min(v) * scale),
+        _ => {
+            let m = mean(v) * scale;
+            let sd = (v.iter().map(|x| (x * scale - m).powi(2)).sum::<f64>() / v.len().max(1) as f64).sqrt();
+            format!("{m:.2} ± {sd:.2}")
+        }
+    }
+}
+
+/// Writes `docs/paper-report.md` and the figures `docs/figures/paper-fig4.{svg,png}`,
+/// `docs/figures/paper-fig5.{svg,png}` (first seed) under `docs`.
+pub fn write_paper_report(
+    study: &PaperStudy,
+    scenarios: &Path,
+    docs: &Path,
+    command: &str,
+) -> Result<Vec<Finding>, ReportError> {
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| ReportError::Io { path, source }
+    };
+    let figs = docs.join("figures");
+    std::fs::create_dir_all(&figs).map_err(io(&figs))?;
+    let seed = study.seeds.first().copied().unwrap_or(7);
+    for (name, result) in [("paper-fig4", &study.fig4[0]), ("paper-fig5", &study.v(Variant::Paper)[0])] {
+        let s = scenario::load(&scenarios.join(format!("{name}.toml")), &[], Some(seed))?;
+        write_trajectory_plots(
+            &s,
+            result,
+            &figs.join(format!("{name}.svg")),
+            &figs.join(format!("{name}.png")),
+        )?;
+    }
+    let findings = study.findings();
+    let mut md = String::new();
+    let seeds: Vec<String> = study.seeds.iter().map(u64::to_string).collect();
+    let _ = writeln!(md, "# The paper's findings, measured\n");
+    let _ = writeln!(
+        md,
+        "Generated by `{command}`: do not edit by hand. Seeds {}; each figure is the mean ± standard \
+         deviation over seeds unless marked. Metric definitions: [model.md](model.md#metrics).\n",
+        seeds.join(", ")
+    );
+    let _ =
+        writeln!(md, "## Findings\n\n| | paper (sections 4.2-4.4) | measured | holds |\n|---|---|---|---|");
+    for f in &findings {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} |",
+            f.id,
+            f.claim,
+            f.evidence,
+            if f.holds { "yes" } else { "**no**" }
+        );
+    }
+    let _ =
+        writeln!(md, "\n## Fig. 4: one robot following the walls\n\n![paper-fig4](figures/paper-fig4.png)\n");
+    let _ = writeln!(md, "| leader | mean ± sd |\n|---|---|");
+    for (key, label, scale, unit) in [
+        ("laps", "laps in 120 s", 1.0, ""),
+        ("contacts", "contacts, largest", 1.0, ""),
+        ("straight_wall_distance_error_rms_m", "wall distance error RMS, straights", 1e3, "mm"),
+        ("wall_distance_error_rms_m", "wall distance error RMS, all", 1e3, "mm"),
+        ("wall_distance_error_max_m", "wall distance error max, all", 1e3, "mm"),
+        ("min_clearance_m", "min clearance, smallest", 1e3, "mm"),
+    ] {
+        let v = values(&study.fig4, "leader", key);
+        let _ = writeln!(md, "| {label}{} | {} |", unit_suffix(unit), cell(&v, key, scale));
+    }
+    let _ = writeln!(
+        md,
+        "\n## Fig. 5: leader and follower\n\n![paper-fig5](figures/paper-fig5.png)\n\nLeader red, follower green \
+         (reflections on, farther filter, seed {seed}).\n"
+    );
+    let _ = write!(md, "| follower |");
+    for v in Variant::ALL {
+        let _ = write!(md, " {} |", v.label());
+    }
+    let _ = writeln!(md, "\n|---|---|---|---|");
+    for (key, label, scale, unit) in FOLLOWER_ROWS {
+        let _ = write!(md, "| {label}{} |", unit_suffix(unit));
+        for v in Variant::ALL {
+            let _ = write!(md, " {} |", cell(&values(study.v(v), "follower", key), key, scale));
+        }
+        let _ = writeln!(md);
+    }
+    let _ = write!(md, "| leader: straight wall distance error RMS (mm) |");
+    for v in Variant::ALL {
+        let _ = write!(
+            md,
+            " {} |",
+            cell(&values(study.v(v), "leader", "straight_wall_distance_error_rms_m"), "x", 1e3)
+        );
+    }
+    let _ = writeln!(md);
+    let path = docs.join("paper-report.md");
+    let tmp = docs.join(".paper-report.md.tmp");
+    std::fs::write(&tmp, md).map_err(io(&tmp))?;
+    std::fs::rename(&tmp, &path).map_err(io(&path))?;
+    Ok(findings)
+}
+
+fn unit_suffix(unit: &str) -> String {
+    if unit.is_empty() { String::new() } else { format!(" ({unit})") }
+}
