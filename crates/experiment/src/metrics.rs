@@ -4,9 +4,12 @@
 //! The metrics are a post-step hook around the simulator: they read the world's
 //! state and never change it.
 
+mod contour;
+
+pub use contour::{Contour, contours};
 use serde_json::{Map, Value, json};
 use wallfollow_control::Mode;
-use wallfollow_sim::{Simulation, Vec2, WallSpec, WorldSpec};
+use wallfollow_sim::{Segment, Simulation, Vec2, WallSpec, WorldSpec};
 
 /// What a robot is measured as.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -25,72 +28,6 @@ pub enum Role {
     },
     /// Only the common metrics (contacts, clearance).
     Other,
-}
-
-/// A wall contour as a closed loop with an arc-length parameter: a closed polygon
-/// itself, or an open polyline walked along one side and back along the other.
-#[derive(Debug, Clone)]
-pub struct Contour {
-    points: Vec<Vec2>,
-    closed: bool,
-    /// Cumulative length at each vertex.
-    cum: Vec<f64>,
-    /// Length of one side (the polyline's length).
-    side_len: f64,
-}
-
-impl Contour {
-    /// The contour of a wall.
-    pub fn new(w: &WallSpec) -> Self {
-        let mut pts = w.points.clone();
-        if w.closed {
-            pts.push(w.points[0]);
-        }
-        let mut cum = vec![0.0];
-        for k in 1..pts.len() {
-            let l = cum[k - 1] + (pts[k] - pts[k - 1]).norm();
-            cum.push(l);
-        }
-        let side_len = *cum.last().unwrap_or(&0.0);
-        Contour { points: pts, closed: w.closed, cum, side_len }
-    }
-
-    /// Length of the loop, m (twice the polyline for an open wall).
-    pub fn loop_len(&self) -> f64 {
-        if self.closed { self.side_len } else { 2.0 * self.side_len }
-    }
-
-    /// Distance from `p` to the wall and the loop parameter of its nearest point, m.
-    pub fn project(&self, p: Vec2) -> (f64, f64) {
-        let mut best = (f64::INFINITY, 0.0, 0.0);
-        for k in 1..self.points.len() {
-            let (a, b) = (self.points[k - 1], self.points[k]);
-            let seg = wallfollow_sim::Segment::new(a, b);
-            let (c, t) = seg.closest_point(p);
-            let d = (c - p).norm();
-            if d < best.0 {
-                let side = (b - a).cross(p - a);
-                best = (d, self.cum[k - 1] + t * (self.cum[k] - self.cum[k - 1]), side);
-            }
-        }
-        let (d, s, side) = best;
-        if self.closed || side >= 0.0 { (d, s) } else { (d, 2.0 * self.side_len - s) }
-    }
-
-    /// Difference of two loop parameters, wrapped to half a loop, m.
-    pub fn delta(&self, from: f64, to: f64) -> f64 {
-        let l = self.loop_len();
-        if l <= 0.0 {
-            return 0.0;
-        }
-        let mut d = (to - from) % l;
-        if d > 0.5 * l {
-            d -= l;
-        } else if d < -0.5 * l {
-            d += l;
-        }
-        d
-    }
 }
 
 /// A corner of the arena: a polyline vertex where the wall turns by more than 5
@@ -230,8 +167,8 @@ struct RobotAcc {
     min_clearance: f64,
     wall: Option<WallAcc>,
     follow: Option<FollowAcc>,
-    /// A wall follower's or follower's progress along the wall contour nearest its
-    /// start, for its laps.
+    /// A wall follower's or follower's progress along the contour nearest its start
+    /// (a face boundary of the walls' arrangement, [`contour`]), for its laps.
     lap: Option<LapAcc>,
 }
 
@@ -245,10 +182,13 @@ struct LapAcc {
 
 impl LapAcc {
     /// Follows the robot at `p` along the contour.
+    /// A position from which no part of the contour is seen (through a wall, which
+    /// ground truth never does) leaves the progress unchanged.
     fn advance(&mut self, p: Vec2) {
-        let s = self.contour.project(p).1;
-        self.progress += self.contour.delta(self.last_s, s);
-        self.last_s = s;
+        if let Some((_, s)) = self.contour.project(p) {
+            self.progress += self.contour.delta(self.last_s, s);
+            self.last_s = s;
+        }
     }
 
     fn laps(&self) -> f64 {
@@ -261,7 +201,8 @@ impl LapAcc {
 pub struct Metrics {
     robots: Vec<RobotAcc>,
     corners: Vec<Corner>,
-    contours: Vec<Contour>,
+    /// Every wall segment, for the wall distance.
+    segments: Vec<Vec<Segment>>,
     /// Leaders' trajectories (for path deviation), one per robot that is a target.
     trails: Vec<Vec<Vec2>>,
     body_length: Vec<f64>,
@@ -297,7 +238,8 @@ impl Metrics {
     /// Metrics for the robots of `world` with the given roles (same order).
     pub fn new(world: &WorldSpec, roles: &[Role]) -> Self {
         let corners = corners(&world.walls);
-        let contours: Vec<Contour> = world.walls.iter().map(Contour::new).collect();
+        let contours = contours(&world.walls);
+        let segments: Vec<Vec<Segment>> = world.walls.iter().map(wall_segments).collect();
         let robots = world
             .robots
             .iter()
@@ -305,7 +247,7 @@ impl Metrics {
             .enumerate()
             .map(|(i, (r, role))| {
                 let wall = match role {
-                    Role::WallFollower { distance_m } if !contours.is_empty() => Some(WallAcc {
+                    Role::WallFollower { distance_m } if !segments.is_empty() => Some(WallAcc {
                         distance_m: *distance_m,
                         err: Stat::default(),
                         straight: Stat::default(),
@@ -317,16 +259,13 @@ impl Metrics {
                     zone_m: CORNER_ZONE_M + chain_offset(world, roles, i),
                     ..Default::default()
                 });
+                let p = r.pose.position();
                 let lap = matches!(role, Role::WallFollower { .. } | Role::Follower { .. })
-                    .then(|| {
-                        let p = r.pose.position();
-                        contours.iter().min_by(|a, b| a.project(p).0.total_cmp(&b.project(p).0)).cloned()
-                    })
+                    .then(|| contour::nearest(&contours, p))
                     .flatten()
-                    .map(|contour| LapAcc {
-                        last_s: contour.project(r.pose.position()).1,
-                        contour,
-                        progress: 0.0,
+                    .and_then(|c| {
+                        let (_, s) = c.project(p)?;
+                        Some(LapAcc { contour: c.clone(), last_s: s, progress: 0.0 })
                     });
                 RobotAcc { role: *role, min_clearance: f64::INFINITY, wall, follow, lap }
             })
@@ -342,7 +281,7 @@ impl Metrics {
         Metrics {
             robots,
             corners,
-            contours,
+            segments,
             trails,
             body_length: world.robots.iter().map(|r| 2.0 * r.body.radius_m).collect(),
             dt: world.dt_s,
@@ -357,7 +296,10 @@ impl Metrics {
 
     /// Distance from `p` to the nearest wall, m.
     fn wall_distance(&self, p: Vec2) -> f64 {
-        self.contours.iter().map(|c| c.project(p).0).fold(f64::INFINITY, f64::min)
+        self.segments
+            .iter()
+            .map(|w| w.iter().map(|s| (s.closest_point(p).0 - p).norm()).fold(f64::INFINITY, f64::min))
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// Reads the state after a step.
@@ -571,6 +513,15 @@ impl Metrics {
     }
 }
 
+/// The segments of a wall (with the closing one of a closed wall).
+fn wall_segments(w: &WallSpec) -> Vec<Segment> {
+    let mut pts = w.points.clone();
+    if w.closed {
+        pts.push(w.points[0]);
+    }
+    pts.windows(2).map(|p| Segment::new(p[0], p[1])).collect()
+}
+
 /// Centre distance from the walls at which the wall follower leading `i`'s chain
 /// drives (`R` + body radius), m; 0 when the chain has no wall follower.
 fn chain_offset(world: &WorldSpec, roles: &[Role], i: usize) -> f64 {
@@ -642,32 +593,6 @@ pub fn signed_polyline_distance(line: &[Vec2], p: Vec2) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn square() -> WallSpec {
-        WallSpec {
-            points: vec![Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(1.0, 1.0), Vec2::new(0.0, 1.0)],
-            closed: true,
-        }
-    }
-
-    #[test]
-    fn contour_projection_and_wrap() {
-        let c = Contour::new(&square());
-        assert_eq!(c.loop_len(), 4.0);
-        let (d, s) = c.project(Vec2::new(0.5, 0.1));
-        assert!((d - 0.1).abs() < 1e-12 && (s - 0.5).abs() < 1e-12);
-        assert!((c.delta(3.9, 0.1) - 0.2).abs() < 1e-12);
-        assert!((c.delta(0.1, 3.9) + 0.2).abs() < 1e-12);
-    }
-
-    #[test]
-    fn open_wall_is_a_loop_around_both_sides() {
-        let c =
-            Contour::new(&WallSpec { points: vec![Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0)], closed: false });
-        assert_eq!(c.loop_len(), 2.0);
-        assert!((c.project(Vec2::new(0.25, 0.1)).1 - 0.25).abs() < 1e-12);
-        assert!((c.project(Vec2::new(0.25, -0.1)).1 - 1.75).abs() < 1e-12);
-    }
 
     #[test]
     fn corners_of_a_notched_room() {

@@ -4,3 +4,4 @@
 mod convoy;
 mod own_arenas;
 mod paper;
+mod walls_meet;
