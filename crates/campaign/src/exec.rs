@@ -261,7 +261,7 @@ pub(crate) fn run_with(
 /// writes the manifest.
 fn prepare_dir(out: &Path, manifest: &Manifest) -> Result<(), SweepError> {
     std::fs::create_dir_all(out).map_err(io_err(out))?;
-    journal::remove_stale_temporaries(out);
+    wallfollow_fsio::remove_stale_temporaries(out);
     match Manifest::read(out)? {
         Some(old) if old.fingerprint != manifest.fingerprint => Err(SweepError::OutDir {
             dir: out.to_path_buf(),

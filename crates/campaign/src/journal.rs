@@ -11,7 +11,6 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::fs::{self, File, OpenOptions};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
@@ -216,44 +215,13 @@ impl Journal {
     }
 }
 
-/// Writes `bytes` to `path` through a temporary file in the same directory, synced
-/// and renamed into place: readers see the old file or the new one, never a part.
+/// Writes `bytes` to `path` atomically ([`wallfollow_fsio::write_atomic`]): readers
+/// see the old file or the new one, never a part.
 ///
 /// # Errors
 /// [`SweepError::Io`].
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp =
-        dir.join(format!(".{name}.tmp-{}-{}", std::process::id(), COUNTER.fetch_add(1, Ordering::Relaxed)));
-    let result = (|| {
-        let mut f = File::create(&tmp).map_err(io_err(&tmp))?;
-        f.write_all(bytes).map_err(io_err(&tmp))?;
-        f.sync_all().map_err(io_err(&tmp))?;
-        fs::rename(&tmp, path).map_err(io_err(path))?;
-        // make the rename itself durable
-        if let Ok(d) = File::open(dir) {
-            let _ = d.sync_all();
-        }
-        Ok(())
-    })();
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
-    result
-}
-
-/// Removes temporary files left in `dir` by a killed writer.
-pub fn remove_stale_temporaries(dir: &Path) {
-    let Ok(entries) = fs::read_dir(dir) else { return };
-    for e in entries.flatten() {
-        let name = e.file_name();
-        let name = name.to_string_lossy();
-        if name.starts_with('.') && name.contains(".tmp-") {
-            let _ = fs::remove_file(e.path());
-        }
-    }
+    wallfollow_fsio::write_atomic(path, bytes).map_err(io_err(path))
 }
 
 /// The flattened metric cells of a record: `group.metric` (nested objects joined
@@ -520,19 +488,5 @@ mod tests {
         let s = json!({"robots": {"leader": {"laps": 2, "controller": "wall_follow", "n": {"x": 1.5}}, "f": {"c": "track"}}, "convoy": {"gap": 0.1}, "seed": 3});
         let m = metrics_of(&s);
         assert_eq!(Value::Object(m), json!({"leader": {"laps": 2, "n": {"x": 1.5}}, "convoy": {"gap": 0.1}}));
-    }
-
-    #[test]
-    fn atomic_write_replaces_whole_file() {
-        let d = tmp("atomic");
-        let p = d.join("f.csv");
-        write_atomic(&p, b"one\n").unwrap();
-        write_atomic(&p, b"two\n").unwrap();
-        assert_eq!(fs::read(&p).unwrap(), b"two\n");
-        fs::write(d.join(".f.csv.tmp-1-1"), b"stale").unwrap();
-        remove_stale_temporaries(&d);
-        let names: Vec<_> = fs::read_dir(&d).unwrap().map(|e| e.unwrap().file_name()).collect();
-        assert_eq!(names, ["f.csv"]);
-        let _ = fs::remove_dir_all(&d);
     }
 }

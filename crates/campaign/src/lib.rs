@@ -25,8 +25,8 @@
 //! - `sweep.json`: the [`Manifest`] (which sweep, which shard, the columns);
 //! - `journal.jsonl`: one [`Record`] per finished run, appended with one write and
 //!   one `fsync` each: the source of truth ([`journal`]);
-//! - `results.csv`: one row per run, sorted by run id, rewritten atomically (temporary
-//!   file + rename) from the journal; columns `run`, each grid parameter, `seed`,
+//! - `results.csv`: one row per run, sorted by run id, rewritten atomically (`wallfollow_fsio`
+//!   temporary file, fsync, rename) from the journal; columns `run`, each grid parameter, `seed`,
 //!   `status` (`ok` or `failed`), each metric as `<robot>.<metric>` (robots in
 //!   scenario order, then `convoy.*` and other groups; metrics sorted), then `error`;
 //! - `timing.csv`: host and seconds spent per run (kept out of results.csv so that

@@ -112,7 +112,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeReport, SweepError> 
     }
 
     std::fs::create_dir_all(out).map_err(io_err(out))?;
-    journal::remove_stale_temporaries(out);
+    wallfollow_fsio::remove_stale_temporaries(out);
     if let Some(old) = Manifest::read(out)?
         && old.fingerprint != manifest.fingerprint
     {

@@ -168,11 +168,13 @@ pub fn plot(req: &PlotRequest) -> Result<PathBuf, SweepError> {
     }
     if numeric.is_some() {
         let p = XyPlot { title: &title, x_label: &req.x, y_label: &y_label, series: &series };
-        plot::xy_svg(&p, &out)?;
+        let svg = plot::xy_svg(&p)?;
+        wallfollow_fsio::write_atomic(&out, svg.as_bytes()).map_err(super::io_err(&out))?;
     } else {
         let categories: Vec<&str> = xs.iter().map(String::as_str).collect();
         let p = BarPlot { title: &title, y_label: &y_label, categories: &categories, series: &series };
-        plot::bar_svg(&p, &out)?;
+        let svg = plot::bar_svg(&p)?;
+        wallfollow_fsio::write_atomic(&out, svg.as_bytes()).map_err(super::io_err(&out))?;
     }
     Ok(out)
 }

@@ -1,9 +1,10 @@
 //! Running a scenario: the simulation loop with its post-step hooks (metrics,
 //! trajectory and detection logs streamed to disk), and the run's outputs.
 //!
-//! Outputs are staged in a hidden directory inside the output directory and moved
-//! into place only when the whole run succeeded, so a failed run writes nothing and
-//! never destroys the outputs of an earlier one.
+//! Every output is written to a temporary file in the output directory
+//! ([`wallfollow_fsio::AtomicFile`]) and moved into place only when the whole run
+//! succeeded, so a failed run writes nothing and never destroys the outputs of an
+//! earlier one.
 
 use crate::metrics::{Metrics, Role};
 use crate::scenario::{ControllerSpec, Scenario};
@@ -11,6 +12,7 @@ use serde_json::{Map, Value, json};
 use std::fs;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use wallfollow_fsio::AtomicFile;
 use wallfollow_plot::{self as plot, PlotRobot, TrajectoryPlot};
 use wallfollow_sim::{BoxedController, Provenance, SimError, Simulation};
 
@@ -101,8 +103,8 @@ pub fn build(s: &Scenario) -> Result<Simulation, SimError> {
 
 /// The logs streamed during a run.
 struct Logs {
-    traj: BufWriter<fs::File>,
-    det: BufWriter<fs::File>,
+    traj: BufWriter<AtomicFile>,
+    det: BufWriter<AtomicFile>,
     traj_path: PathBuf,
     det_path: PathBuf,
 }
@@ -111,8 +113,8 @@ impl Logs {
     fn create(dir: &Path) -> Result<Self, RunError> {
         let traj_path = dir.join("trajectory.csv");
         let det_path = dir.join("detections.csv");
-        let mut traj = BufWriter::new(fs::File::create(&traj_path).map_err(io_err(&traj_path))?);
-        let mut det = BufWriter::new(fs::File::create(&det_path).map_err(io_err(&det_path))?);
+        let mut traj = BufWriter::new(AtomicFile::create(&traj_path).map_err(io_err(&traj_path))?);
+        let mut det = BufWriter::new(AtomicFile::create(&det_path).map_err(io_err(&det_path))?);
         writeln!(
             traj,
             "t,robot,x,y,theta,mode,left_rad_s,right_rad_s,clearance_m,contacts,ir_max,steered_sender,steered_provenance"
@@ -178,10 +180,17 @@ impl Logs {
         Ok(())
     }
 
-    fn finish(mut self) -> Result<(), RunError> {
-        self.traj.flush().map_err(io_err(&self.traj_path))?;
-        self.det.flush().map_err(io_err(&self.det_path))?;
-        Ok(())
+    /// The two logs, whole, still to be committed.
+    fn finish(self) -> Result<[AtomicFile; 2], RunError> {
+        let traj = self
+            .traj
+            .into_inner()
+            .map_err(|e| RunError::Io { path: self.traj_path, source: e.into_error() })?;
+        let det = self
+            .det
+            .into_inner()
+            .map_err(|e| RunError::Io { path: self.det_path, source: e.into_error() })?;
+        Ok([traj, det])
     }
 }
 
@@ -259,64 +268,75 @@ pub fn trajectory_plot<'a>(s: &'a Scenario, result: &'a RunResult) -> Vec<PlotRo
 }
 
 /// Draws a run's trajectory plot (walls, paths, start and end poses; paper Fig. 4/5)
-/// as SVG and PNG.
+/// as SVG and PNG, and writes them atomically.
 pub fn write_trajectory_plots(
     s: &Scenario,
     result: &RunResult,
     svg: &Path,
     png: &Path,
 ) -> Result<(), RunError> {
+    let (svg_text, png_bytes) = render_trajectory_plots(s, result)?;
+    wallfollow_fsio::write_atomic(svg, svg_text.as_bytes()).map_err(io_err(svg))?;
+    wallfollow_fsio::write_atomic(png, &png_bytes).map_err(io_err(png))
+}
+
+/// A run's trajectory plot as an SVG document and a PNG image.
+fn render_trajectory_plots(s: &Scenario, result: &RunResult) -> Result<(String, Vec<u8>), RunError> {
     let robots = trajectory_plot(s, result);
     let walls: Vec<(Vec<[f64; 2]>, bool)> =
         s.world.walls.iter().map(|w| (w.points.iter().map(|p| [p.x, p.y]).collect(), w.closed)).collect();
     let title = format!("{} (seed {})", s.name, s.world.seed);
     let tp = TrajectoryPlot { title: &title, walls: &walls, robots: &robots };
-    plot::trajectory_svg(&tp, svg).map_err(|e| RunError::Plot(e.to_string()))?;
-    plot::trajectory_png(&tp, png).map_err(|e| RunError::Plot(e.to_string()))
+    let svg = plot::trajectory_svg(&tp).map_err(|e| RunError::Plot(e.to_string()))?;
+    let png = plot::trajectory_png(&tp).map_err(|e| RunError::Plot(e.to_string()))?;
+    Ok((svg, png))
 }
 
 /// Runs a scenario and writes DIR/summary.json, DIR/trajectory.csv,
 /// DIR/detections.csv, DIR/trajectory.svg and DIR/trajectory.png.
 pub fn run_to_dir(s: &Scenario, out: &Path, opts: RunOptions) -> Result<RunResult, RunError> {
     fs::create_dir_all(out).map_err(io_err(out))?;
-    let stage = out.join(format!(".wallfollow-staging-{}", std::process::id()));
-    let _ = fs::remove_dir_all(&stage);
-    fs::create_dir_all(&stage).map_err(io_err(&stage))?;
-    let result = (|| {
-        let mut logs = if opts.logs { Some(Logs::create(&stage)?) } else { None };
-        let result = run_inner(s, opts.threads, logs.as_mut())?;
-        if let Some(l) = logs {
-            l.finish()?;
+    let mut logs = if opts.logs { Some(Logs::create(out)?) } else { None };
+    let result = run_inner(s, opts.threads, logs.as_mut())?;
+    // every output whole in its temporary file before any replaces an old one
+    let mut outputs: Vec<AtomicFile> = Vec::new();
+    if let Some(l) = logs {
+        outputs.extend(l.finish()?);
+    }
+    let summary_path = out.join("summary.json");
+    let mut text =
+        serde_json::to_string_pretty(&result.summary).map_err(|e| RunError::Plot(e.to_string()))?;
+    text.push('\n');
+    outputs.push(whole_file(&summary_path, text.as_bytes())?);
+    if opts.plots {
+        let (svg, png) = render_trajectory_plots(s, &result)?;
+        outputs.push(whole_file(&out.join("trajectory.svg"), svg.as_bytes())?);
+        outputs.push(whole_file(&out.join("trajectory.png"), &png)?);
+    }
+    for f in outputs {
+        let path = f.path().to_path_buf();
+        f.commit().map_err(io_err(&path))?;
+    }
+    // drop outputs of an earlier run that this run did not produce, so DIR always
+    // describes one run
+    let skipped: &[&str] = match (opts.logs, opts.plots) {
+        (true, true) => &[],
+        (false, true) => &["trajectory.csv", "detections.csv"],
+        (true, false) => &["trajectory.svg", "trajectory.png"],
+        (false, false) => &["trajectory.csv", "detections.csv", "trajectory.svg", "trajectory.png"],
+    };
+    for name in skipped {
+        let stale = out.join(name);
+        if stale.exists() {
+            fs::remove_file(&stale).map_err(io_err(&stale))?;
         }
-        let summary_path = stage.join("summary.json");
-        let mut text =
-            serde_json::to_string_pretty(&result.summary).map_err(|e| RunError::Plot(e.to_string()))?;
-        text.push('\n');
-        fs::write(&summary_path, text).map_err(io_err(&summary_path))?;
-        if opts.plots {
-            write_trajectory_plots(s, &result, &stage.join("trajectory.svg"), &stage.join("trajectory.png"))?;
-        }
-        // move into place, and drop outputs of an earlier run that this run did not
-        // produce, so DIR always describes one run
-        for entry in fs::read_dir(&stage).map_err(io_err(&stage))? {
-            let entry = entry.map_err(io_err(&stage))?;
-            let to = out.join(entry.file_name());
-            fs::rename(entry.path(), &to).map_err(io_err(&to))?;
-        }
-        let skipped: &[&str] = match (opts.logs, opts.plots) {
-            (true, true) => &[],
-            (false, true) => &["trajectory.csv", "detections.csv"],
-            (true, false) => &["trajectory.svg", "trajectory.png"],
-            (false, false) => &["trajectory.csv", "detections.csv", "trajectory.svg", "trajectory.png"],
-        };
-        for name in skipped {
-            let stale = out.join(name);
-            if stale.exists() {
-                fs::remove_file(&stale).map_err(io_err(&stale))?;
-            }
-        }
-        Ok(result)
-    })();
-    let _ = fs::remove_dir_all(&stage);
-    result
+    }
+    Ok(result)
+}
+
+/// `bytes` in a temporary file for `path`, to be committed.
+fn whole_file(path: &Path, bytes: &[u8]) -> Result<AtomicFile, RunError> {
+    let mut f = AtomicFile::create(path).map_err(io_err(path))?;
+    f.write_all(bytes).map_err(io_err(path))?;
+    Ok(f)
 }

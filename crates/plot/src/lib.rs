@@ -10,18 +10,14 @@
 //! heading ticks), which this module rasterises itself: plotters' own wide-line fill breaks up long
 //! paths. SVGs keep plotters' polylines.
 //!
-//! Every writer renders the whole picture first, writes it to a temporary file in the directory of the
-//! output and renames it into place, so a failure never leaves a half-written plot behind. The output
-//! directory must exist.
+//! The functions render a picture into memory and return the bytes of the file (SVG text, PNG data);
+//! this crate does no I/O, so callers write the bytes atomically (`wallfollow_fsio::write_atomic`) and
+//! a failure never leaves a half-written plot behind.
 //!
 //! Units: world coordinates and radii are metres, headings radians (counter-clockwise from +x), image
 //! sizes pixels (SVG user units).
 
-use std::fs;
-use std::io::Write;
-use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint};
@@ -155,18 +151,9 @@ pub struct BarPlot<'a> {
     pub series: &'a [Series<'a>],
 }
 
-/// Why a plot could not be written.
+/// Why a plot could not be drawn.
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {
-    /// Writing, renaming or naming the output (or its temporary file) failed.
-    #[error("cannot write plot {path}: {source}")]
-    Io {
-        /// The file that was being written.
-        path: PathBuf,
-        /// The underlying error.
-        #[source]
-        source: std::io::Error,
-    },
     /// The plotting library failed while drawing or encoding.
     #[error("cannot draw plot: {0}")]
     Draw(String),
@@ -222,42 +209,42 @@ pub fn parse_color(s: &str) -> Option<Rgb> {
     Some(rgb)
 }
 
-/// Writes the trajectory map as an SVG file at `out` (replacing it atomically).
-pub fn trajectory_svg(plot: &TrajectoryPlot, out: &Path) -> Result<(), PlotError> {
+/// Renders the trajectory map as an SVG document.
+pub fn trajectory_svg(plot: &TrajectoryPlot) -> Result<String, PlotError> {
     let layout = TrajLayout::new(plot)?;
-    write_svg(out, layout.size, |root| draw_trajectory(root, plot, &layout))
+    render_svg(layout.size, |root| draw_trajectory(root, plot, &layout))
 }
 
-/// Writes the trajectory map as a PNG file at `out` (replacing it atomically), one pixel per SVG unit.
-pub fn trajectory_png(plot: &TrajectoryPlot, out: &Path) -> Result<(), PlotError> {
+/// Renders the trajectory map as a PNG image (the bytes of the file), one pixel per SVG unit.
+pub fn trajectory_png(plot: &TrajectoryPlot) -> Result<Vec<u8>, PlotError> {
     let layout = TrajLayout::new(plot)?;
-    write_png(out, layout.size, |root| draw_trajectory(root, plot, &layout))
+    render_png(layout.size, |root| draw_trajectory(root, plot, &layout))
 }
 
-/// Writes the x–y chart as an SVG file at `out` (replacing it atomically): per series a line through
-/// the centre values, a marker and a low..high error bar at every point, and a legend.
-pub fn xy_svg(plot: &XyPlot, out: &Path) -> Result<(), PlotError> {
+/// Renders the x–y chart as an SVG document: per series a line through the centre values, a marker
+/// and a low..high error bar at every point, and a legend.
+pub fn xy_svg(plot: &XyPlot) -> Result<String, PlotError> {
     let (size, legend) = xy_layout(plot)?;
-    write_svg(out, size, |root| draw_xy(root, plot, legend))
+    render_svg(size, |root| draw_xy(root, plot, legend))
 }
 
-/// Writes the x–y chart of [`xy_svg`] as a PNG file at `out` (replacing it atomically).
-pub fn xy_png(plot: &XyPlot, out: &Path) -> Result<(), PlotError> {
+/// Renders the x–y chart of [`xy_svg`] as a PNG image (the bytes of the file).
+pub fn xy_png(plot: &XyPlot) -> Result<Vec<u8>, PlotError> {
     let (size, legend) = xy_layout(plot)?;
-    write_png(out, size, |root| draw_xy(root, plot, legend))
+    render_png(size, |root| draw_xy(root, plot, legend))
 }
 
-/// Writes the grouped bar chart as an SVG file at `out` (replacing it atomically): bars from zero to
-/// the values, a low..high error bar on each, category names under the groups and a legend.
-pub fn bar_svg(plot: &BarPlot, out: &Path) -> Result<(), PlotError> {
+/// Renders the grouped bar chart as an SVG document: bars from zero to the values, a low..high error
+/// bar on each, category names under the groups and a legend.
+pub fn bar_svg(plot: &BarPlot) -> Result<String, PlotError> {
     let (size, legend) = bar_layout(plot)?;
-    write_svg(out, size, |root| draw_bars(root, plot, legend))
+    render_svg(size, |root| draw_bars(root, plot, legend))
 }
 
-/// Writes the grouped bar chart of [`bar_svg`] as a PNG file at `out` (replacing it atomically).
-pub fn bar_png(plot: &BarPlot, out: &Path) -> Result<(), PlotError> {
+/// Renders the grouped bar chart of [`bar_svg`] as a PNG image (the bytes of the file).
+pub fn bar_png(plot: &BarPlot) -> Result<Vec<u8>, PlotError> {
     let (size, legend) = bar_layout(plot)?;
-    write_png(out, size, |root| draw_bars(root, plot, legend))
+    render_png(size, |root| draw_bars(root, plot, legend))
 }
 
 /// Image size and legend width of an x–y chart, pixels.
@@ -277,7 +264,7 @@ fn bar_layout(plot: &BarPlot) -> Result<((u32, u32), u32), PlotError> {
 }
 
 // ---------------------------------------------------------------------------------------------------
-// Fonts, errors, files
+// Fonts, errors, rendering
 
 fn ensure_font() -> Result<(), PlotError> {
     static REGISTERED: OnceLock<bool> = OnceLock::new();
@@ -296,43 +283,7 @@ fn font(size: f64) -> TextStyle<'static> {
     (FAMILY, size).into_font().color(&INK)
 }
 
-/// A fresh hidden path in the directory of `out`, with the same extension.
-fn temp_path(out: &Path) -> Result<PathBuf, PlotError> {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let Some(name) = out.file_name().and_then(|n| n.to_str()) else {
-        return Err(PlotError::Io {
-            path: out.to_path_buf(),
-            source: std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file name"),
-        });
-    };
-    let ext = out.extension().and_then(|e| e.to_str()).map(|e| format!(".{e}")).unwrap_or_default();
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    Ok(out.with_file_name(format!(".{name}.tmp-{}-{n}{ext}", std::process::id())))
-}
-
-/// Renames `tmp` to `out`, removing `tmp` if that fails.
-fn commit(tmp: &Path, out: &Path) -> Result<(), PlotError> {
-    fs::rename(tmp, out).map_err(|source| {
-        let _ = fs::remove_file(tmp);
-        PlotError::Io { path: out.to_path_buf(), source }
-    })
-}
-
-/// Writes `bytes` to a temporary file next to `out`, then renames it to `out`.
-fn write_atomic(out: &Path, bytes: &[u8]) -> Result<(), PlotError> {
-    let tmp = temp_path(out)?;
-    let written = fs::File::create(&tmp).and_then(|mut f| {
-        f.write_all(bytes)?;
-        f.sync_all()
-    });
-    if let Err(source) = written {
-        let _ = fs::remove_file(&tmp);
-        return Err(PlotError::Io { path: tmp, source });
-    }
-    commit(&tmp, out)
-}
-
-fn write_svg<F>(out: &Path, size: (u32, u32), draw: F) -> Result<(), PlotError>
+fn render_svg<F>(size: (u32, u32), draw: F) -> Result<String, PlotError>
 where
     F: FnOnce(&DrawingArea<SVGBackend, Shift>) -> Result<(), PlotError>,
 {
@@ -343,12 +294,12 @@ where
         draw(&root)?;
         root.present().map_err(draw_err)?;
     }
-    write_atomic(out, svg.as_bytes())
+    Ok(svg)
 }
 
 /// Renders into an RGB buffer and encodes it with the `png` crate (lighter than plotters' encoder,
 /// which pulls in the whole `image` crate).
-fn write_png<F>(out: &Path, size: (u32, u32), draw: F) -> Result<(), PlotError>
+fn render_png<F>(size: (u32, u32), draw: F) -> Result<Vec<u8>, PlotError>
 where
     F: FnOnce(&DrawingArea<BitMapBackend, Shift>) -> Result<(), PlotError>,
 {
@@ -369,7 +320,7 @@ where
         writer.write_image_data(&rgb).map_err(draw_err)?;
         writer.finish().map_err(draw_err)?;
     }
-    write_atomic(out, &encoded)
+    Ok(encoded)
 }
 
 // ---------------------------------------------------------------------------------------------------
@@ -1098,25 +1049,13 @@ fn draw_bars<DB: Canvas>(
 mod tests {
     use super::*;
 
-    /// A fresh directory under the system temp dir, removed when dropped.
-    struct TempDir(PathBuf);
-
-    impl TempDir {
-        fn new(tag: &str) -> Self {
-            static N: AtomicU64 = AtomicU64::new(0);
-            let n = N.fetch_add(1, Ordering::Relaxed);
-            let dir = std::env::temp_dir().join(format!("wallfollow-plot-{tag}-{}-{n}", std::process::id()));
-            let _ = fs::remove_dir_all(&dir);
-            fs::create_dir_all(&dir).expect("create temp dir");
-            TempDir(dir)
-        }
-    }
-
-    impl Drop for TempDir {
-        fn drop(&mut self) {
-            if std::env::var_os("WALLFOLLOW_KEEP_PLOTS").is_none() {
-                let _ = fs::remove_dir_all(&self.0);
-            }
+    /// With `WALLFOLLOW_KEEP_PLOTS` set, keeps a rendered picture for a look in
+    /// `<temp dir>/wallfollow-plot-tests/`.
+    fn keep(name: &str, bytes: &[u8]) {
+        if std::env::var_os("WALLFOLLOW_KEEP_PLOTS").is_some() {
+            let dir = std::env::temp_dir().join("wallfollow-plot-tests");
+            std::fs::create_dir_all(&dir).expect("create the kept plots' directory");
+            std::fs::write(dir.join(name), bytes).expect("keep a plot");
         }
     }
 
@@ -1172,40 +1111,29 @@ mod tests {
             .collect()
     }
 
-    fn assert_svg(path: &Path, must_contain: &[&str]) -> String {
-        let text = fs::read_to_string(path).expect("svg written");
+    fn assert_svg(name: &str, text: &str, must_contain: &[&str]) {
+        keep(name, text.as_bytes());
         assert!(text.starts_with("<svg") || text.starts_with("<?xml"), "not an svg: {}", &text[..80]);
         assert!(text.trim_end().ends_with("</svg>"));
         for s in must_contain {
             assert!(text.contains(s), "svg lacks {s:?}");
         }
-        text
-    }
-
-    fn no_temp_files(dir: &Path) {
-        for e in fs::read_dir(dir).unwrap() {
-            let name = e.unwrap().file_name();
-            assert!(!name.to_string_lossy().contains(".tmp-"), "temporary file left: {name:?}");
-        }
     }
 
     #[test]
     fn plot_trajectory_svg_and_png() {
-        let dir = TempDir::new("traj");
         let (walls, paths) = l_room(4000);
         let robots = robots(&paths);
         let plot = TrajectoryPlot { title: "Two robots in an L-shaped room", walls: &walls, robots: &robots };
-        let svg = dir.0.join("traj.svg");
-        let png = dir.0.join("traj.png");
-        trajectory_svg(&plot, &svg).unwrap();
-        trajectory_png(&plot, &png).unwrap();
-        let text = assert_svg(&svg, &["leader", "follower", "x (m)", "y (m)", "<polyline", "<circle"]);
+        let text = trajectory_svg(&plot).unwrap();
+        assert_svg("traj.svg", &text, &["leader", "follower", "x (m)", "y (m)", "<polyline", "<circle"]);
         assert!(text.contains("Two robots in an L-shaped room"));
-        let bytes = fs::read(&png).unwrap();
+        let bytes = trajectory_png(&plot).unwrap();
+        keep("traj.png", &bytes);
         assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n"), "not a png");
-        // Written again over an existing file.
-        trajectory_svg(&plot, &svg).unwrap();
-        no_temp_files(&dir.0);
+        // Rendered again: the same bytes.
+        assert_eq!(trajectory_svg(&plot).unwrap(), text);
+        assert_eq!(trajectory_png(&plot).unwrap(), bytes);
     }
 
     #[test]
@@ -1224,21 +1152,17 @@ mod tests {
     #[test]
     fn plot_long_path_svg_stays_small() {
         // 120 s at 32 ms is 3750 steps; draw ten times that, with a wiggle below a millimetre.
-        let dir = TempDir::new("long");
         let (walls, paths) = l_room(40_000);
         let robots = robots(&paths);
         let plot = TrajectoryPlot { title: "long run", walls: &walls, robots: &robots };
-        let svg = dir.0.join("long.svg");
-        trajectory_svg(&plot, &svg).unwrap();
-        let len = fs::metadata(&svg).unwrap().len();
+        let len = trajectory_svg(&plot).unwrap().len();
         assert!(len < 1_000_000, "svg of {len} bytes");
     }
 
     #[test]
     fn plot_degenerate_inputs_still_render() {
-        let dir = TempDir::new("degenerate");
         let empty = TrajectoryPlot { title: "", walls: &[], robots: &[] };
-        trajectory_svg(&empty, &dir.0.join("empty.svg")).unwrap();
+        trajectory_svg(&empty).unwrap();
         let path = [[0.0, 0.0], [f64::NAN, 1.0], [1.0, 1.0]];
         let robot = PlotRobot {
             name: "odd",
@@ -1250,36 +1174,17 @@ mod tests {
         };
         let one = [robot];
         let odd = TrajectoryPlot { title: "odd", walls: &[], robots: &one };
-        trajectory_png(&odd, &dir.0.join("odd.png")).unwrap();
+        trajectory_png(&odd).unwrap();
         let flat = [(vec![[0.0, 0.0], [5.0, 0.0]], false)];
-        trajectory_svg(&TrajectoryPlot { title: "flat", walls: &flat, robots: &[] }, &dir.0.join("flat.svg"))
-            .unwrap();
-        xy_svg(&XyPlot { title: "none", x_label: "x", y_label: "y", series: &[] }, &dir.0.join("xy.svg"))
-            .unwrap();
+        trajectory_svg(&TrajectoryPlot { title: "flat", walls: &flat, robots: &[] }).unwrap();
+        xy_svg(&XyPlot { title: "none", x_label: "x", y_label: "y", series: &[] }).unwrap();
         let pt = [(1.0, 2.0, f64::NAN, 3.0)];
         let single = [Series { label: "one", color: Rgb(0, 0, 255), points: &pt }];
-        xy_svg(&XyPlot { title: "one", x_label: "x", y_label: "y", series: &single }, &dir.0.join("one.svg"))
-            .unwrap();
-        no_temp_files(&dir.0);
-    }
-
-    #[test]
-    fn plot_failure_leaves_nothing() {
-        let dir = TempDir::new("fail");
-        let plot = TrajectoryPlot { title: "t", walls: &[], robots: &[] };
-        let missing = dir.0.join("no-such-dir").join("x.svg");
-        let err = trajectory_svg(&plot, &missing).unwrap_err();
-        assert!(matches!(err, PlotError::Io { .. }), "{err}");
-        let err = trajectory_png(&plot, &missing.with_extension("png")).unwrap_err();
-        assert!(!err.to_string().is_empty());
-        assert!(!dir.0.join("no-such-dir").exists());
-        assert!(trajectory_svg(&plot, Path::new("/")).is_err());
-        no_temp_files(&dir.0);
+        xy_svg(&XyPlot { title: "one", x_label: "x", y_label: "y", series: &single }).unwrap();
     }
 
     #[test]
     fn plot_xy_and_bars() {
-        let dir = TempDir::new("xy");
         let a: Vec<_> = (0..8)
             .map(|i| i as f64 * 0.05)
             .map(|x| (x, 0.02 + x * x, 0.01 + x * x * 0.8, 0.03 + x * x * 1.3))
@@ -1298,12 +1203,15 @@ mod tests {
             y_label: "error (m)",
             series: &series,
         };
-        let out = dir.0.join("xy.svg");
-        xy_svg(&plot, &out).unwrap();
-        assert_svg(&out, &["wall following", "leader", "noise", "error (m)", "<polyline", "<circle"]);
-        let png = dir.0.join("xy.png");
-        xy_png(&plot, &png).unwrap();
-        assert!(fs::read(&png).unwrap().starts_with(b"\x89PNG\r\n\x1a\n"));
+        let svg = xy_svg(&plot).unwrap();
+        assert_svg(
+            "xy.svg",
+            &svg,
+            &["wall following", "leader", "noise", "error (m)", "<polyline", "<circle"],
+        );
+        let png = xy_png(&plot).unwrap();
+        keep("xy.png", &png);
+        assert!(png.starts_with(b"\x89PNG\r\n\x1a\n"));
 
         let m1 = [(0.0, 0.8, 0.7, 0.9), (1.0, 0.6, 0.5, 0.75), (2.0, -0.2, -0.3, -0.1)];
         let m2 = [(0.0, 0.5, 0.45, 0.55), (2.0, 0.3, 0.2, 0.4), (7.0, 1.0, 0.0, 2.0)];
@@ -1317,13 +1225,11 @@ mod tests {
             categories: &["P", "PD", "fuzzy"],
             series: &bars,
         };
-        let out = dir.0.join("bar.svg");
-        bar_svg(&bar, &out).unwrap();
-        assert_svg(&out, &["ours", "baseline", "fuzzy", "<rect"]);
-        let png = dir.0.join("bar.png");
-        bar_png(&bar, &png).unwrap();
-        assert!(fs::read(&png).unwrap().starts_with(b"\x89PNG\r\n\x1a\n"));
-        no_temp_files(&dir.0);
+        let svg = bar_svg(&bar).unwrap();
+        assert_svg("bar.svg", &svg, &["ours", "baseline", "fuzzy", "<rect"]);
+        let png = bar_png(&bar).unwrap();
+        keep("bar.png", &png);
+        assert!(png.starts_with(b"\x89PNG\r\n\x1a\n"));
     }
 
     #[test]
@@ -1357,11 +1263,10 @@ mod tests {
     }
 
     /// Renders `plot` as a PNG through [`trajectory_png`] and decodes it: width, height and RGB bytes.
-    fn render_png(plot: &TrajectoryPlot, tag: &str) -> (usize, usize, Vec<u8>) {
-        let dir = TempDir::new(tag);
-        let out = dir.0.join(format!("{tag}.png"));
-        trajectory_png(plot, &out).unwrap();
-        let decoder = png::Decoder::new(std::io::Cursor::new(fs::read(&out).unwrap()));
+    fn decoded_png(plot: &TrajectoryPlot, tag: &str) -> (usize, usize, Vec<u8>) {
+        let bytes = trajectory_png(plot).unwrap();
+        keep(&format!("{tag}.png"), &bytes);
+        let decoder = png::Decoder::new(std::io::Cursor::new(bytes));
         let mut reader = decoder.read_info().unwrap();
         let mut buf = vec![0; reader.output_buffer_size().unwrap()];
         let info = reader.next_frame(&mut buf).unwrap();
@@ -1480,7 +1385,7 @@ mod tests {
         let robots = [robot];
         let plot = TrajectoryPlot { title: "loop", walls: &[], robots: &robots };
         let layout = TrajLayout::new(&plot).unwrap();
-        let img = render_png(&plot, "steep");
+        let img = decoded_png(&plot, "steep");
         assert_eq!((img.0, img.1), (layout.size.0 as usize, layout.size.1 as usize));
         let px = pixels_of(&img, color, img.0 - layout.legend as usize);
         // Every pixel row along the vertical sides, and every column along the horizontal ones, holds
@@ -1528,7 +1433,7 @@ mod tests {
         let robots = [robot];
         let plot = TrajectoryPlot { title: "hollow", walls: &[], robots: &robots };
         let layout = TrajLayout::new(&plot).unwrap();
-        let img = render_png(&plot, "hollow");
+        let img = decoded_png(&plot, "hollow");
         let px = pixels_of(&img, color, img.0 - layout.legend as usize);
         // The rows of the path are the two with the most pixels of its colour.
         let mut per_row = std::collections::BTreeMap::<usize, usize>::new();

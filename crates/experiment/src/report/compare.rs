@@ -10,6 +10,7 @@ use crate::stats::{max, mean, quartiles};
 use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::path::Path;
+use wallfollow_fsio::write_atomic;
 use wallfollow_plot::{self as plot, BarPlot, Series, XyPlot};
 
 /// The four follower designs compared.
@@ -243,8 +244,9 @@ pub fn write_comparison(
             .collect();
         let y = format!("{label} ({unit})");
         let bp = BarPlot { title: label, y_label: &y, categories: &labels, series: &series };
-        plot::bar_svg(&bp, &figs.join(format!("{file}.svg")))
-            .map_err(|e| crate::run::RunError::Plot(e.to_string()))?;
+        let svg = plot::bar_svg(&bp).map_err(|e| crate::run::RunError::Plot(e.to_string()))?;
+        let out = figs.join(format!("{file}.svg"));
+        write_atomic(&out, svg.as_bytes()).map_err(io(&out))?;
         let _ = writeln!(md, "\n![{label}](figures/{file}.svg)");
     }
     // convoys
@@ -277,8 +279,9 @@ pub fn write_comparison(
         y_label: "max gamma_i",
         series: &series,
     };
-    plot::xy_svg(&xp, &figs.join("compare-convoy.svg"))
-        .map_err(|e| crate::run::RunError::Plot(e.to_string()))?;
+    let svg = plot::xy_svg(&xp).map_err(|e| crate::run::RunError::Plot(e.to_string()))?;
+    let out = figs.join("compare-convoy.svg");
+    write_atomic(&out, svg.as_bytes()).map_err(io(&out))?;
     let _ = writeln!(md, "\n![string gains](figures/compare-convoy.svg)\n");
     // what limits path + gated
     let _ = writeln!(
@@ -376,8 +379,6 @@ pub fn write_comparison(
         let _ = writeln!(md, "| {t} | {} |", if *ok { "yes" } else { "**no**" });
     }
     let path = docs.join("compare.md");
-    let tmp = docs.join(".compare.md.tmp");
-    std::fs::write(&tmp, md).map_err(io(&tmp))?;
-    std::fs::rename(&tmp, &path).map_err(io(&path))?;
+    write_atomic(&path, md.as_bytes()).map_err(io(&path))?;
     Ok(checks)
 }

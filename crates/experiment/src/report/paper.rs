@@ -330,9 +330,7 @@ pub fn write_paper_report(
     }
     let _ = writeln!(md);
     let path = docs.join("paper-report.md");
-    let tmp = docs.join(".paper-report.md.tmp");
-    std::fs::write(&tmp, md).map_err(io(&tmp))?;
-    std::fs::rename(&tmp, &path).map_err(io(&path))?;
+    wallfollow_fsio::write_atomic(&path, md.as_bytes()).map_err(io(&path))?;
     Ok(findings)
 }
 

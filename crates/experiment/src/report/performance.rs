@@ -340,10 +340,8 @@ pub fn write_performance_report(
     );
     md.push_str(PROFILE_NOTES);
     let path = docs.join("performance.md");
-    let tmp = docs.join(".performance.md.tmp");
     std::fs::create_dir_all(docs).map_err(|e| format!("{}: {e}", docs.display()))?;
-    std::fs::write(&tmp, &md).map_err(|e| format!("{}: {e}", tmp.display()))?;
-    std::fs::rename(&tmp, &path).map_err(|e| format!("{}: {e}", path.display()))?;
+    wallfollow_fsio::write_atomic(&path, md.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
     Ok(md)
 }
 

@@ -1,6 +1,6 @@
-//! The plot crate through its public API: every writer leaves exactly its output
-//! file (no temporary file behind), an SVG document or a PNG image with the size the
-//! picture asks for, and the same bytes when drawn twice.
+//! The plot crate through its public API: every renderer returns a whole SVG
+//! document or a PNG image of the size the picture asks for, the same bytes when
+//! drawn twice, whatever the robots' names hold.
 //! One integration-test binary for the crate.
 
-mod writers;
+mod render;
