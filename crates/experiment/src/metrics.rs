@@ -116,15 +116,19 @@ struct WallAcc {
     distance_m: f64,
     err: Stat,
     straight: Stat,
-    /// The signed wall distance error `e` on straight stretches, as (step, m), `e`
-    /// positive when farther from the wall than `R`: the series of the wall
-    /// follower's own zigzag, `zigzag_rms_m` ([`zigzag_rms`] with a follower's 1 s
-    /// window; docs/model.md#metrics). That zigzag is the floor a smooth follower's
-    /// zigzag cannot go below: a follower is measured against its leader's trail,
-    /// and it cannot see sub-millimetre wiggles through range & bearing noise to copy
-    /// them, so driving smoothly leaves the leader's wiggle in its score. Kept for the
-    /// whole run, one sample per straight step, like `FollowAcc::straight_series`.
-    straight_series: Vec<(u64, f64)>,
+    /// The signed wall distance error `e` on straight stretches, as (step, arc
+    /// length travelled m, `e` m), `e` positive when farther from the wall than `R`:
+    /// the series of the wall follower's own zigzag, `zigzag_rms_m` ([`zigzag_rms`],
+    /// the same band as a follower's; docs/model.md#metrics). That zigzag is the
+    /// floor a smooth follower's zigzag cannot go below: a follower is measured
+    /// against its leader's trail, and it cannot see millimetre wiggles through
+    /// range & bearing noise to copy them, so driving smoothly leaves the leader's
+    /// wiggle in its score. Kept for the whole run, one sample per straight step,
+    /// like `FollowAcc::straight_series`.
+    straight_series: Vec<(u64, f64, f64)>,
+    /// Distance the centre travelled, m, and where it was at the last step.
+    travelled: f64,
+    last_pos: Option<Vec2>,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -143,8 +147,9 @@ struct FollowAcc {
     straight_steps: u64,
     straight_avoid_steps: u64,
     lost_steps: u64,
-    /// path deviation samples on straight stretches, for the zigzag after detrending
-    straight_series: Vec<(u64, f64)>,
+    /// signed path deviation on straight stretches, as (step, arc length travelled
+    /// m, deviation m), for the zigzag ([`zigzag_rms`])
+    straight_series: Vec<(u64, f64, f64)>,
     last_turn_sign: i8,
     reversals: u64,
     /// heading change accumulated in the current turn-rate window, rad, and its steps
@@ -252,6 +257,8 @@ impl Metrics {
                         err: Stat::default(),
                         straight: Stat::default(),
                         straight_series: Vec::new(),
+                        travelled: 0.0,
+                        last_pos: None,
                     }),
                     _ => None,
                 };
@@ -335,12 +342,16 @@ impl Metrics {
                     };
                     let step = self.step;
                     if let Some(acc) = self.robots[i].wall.as_mut() {
+                        if let Some(q) = acc.last_pos {
+                            acc.travelled += (p - q).norm();
+                        }
+                        acc.last_pos = Some(p);
                         let e = wd - radius - acc.distance_m;
                         acc.err.add(e);
                         if straight {
                             acc.straight.add(e);
                             // signed: positive when farther from the wall than R
-                            acc.straight_series.push((step, e));
+                            acc.straight_series.push((step, acc.travelled, e));
                         }
                     }
                 }
@@ -369,10 +380,13 @@ impl Metrics {
                     if near_convex {
                         f.convex_max = f.convex_max.max(dev);
                     }
+                    let ds = f.last_pos.map_or(0.0, |q| (p - q).norm());
                     if straight {
                         f.straight_dev.add(dev);
-                        // signed deviation: positive to the left of the leader's path
-                        f.straight_series.push((step, signed_polyline_distance(trail, p)));
+                        // signed deviation: positive to the left of the leader's path,
+                        // at the arc length travelled after this step
+                        let s = f.travelled + ds;
+                        f.straight_series.push((step, s, signed_polyline_distance(trail, p)));
                     }
                     let avoiding = st_dec.mode == Mode::Avoiding;
                     if near_convex {
@@ -418,8 +432,7 @@ impl Metrics {
                             f.last_turn_sign = sign;
                         }
                     }
-                    if let Some(q) = f.last_pos {
-                        let ds = (p - q).norm();
+                    if f.last_pos.is_some() {
                         f.travelled += ds;
                         let e_s = (tp - p).norm() - distance_m;
                         f.dev_l2 += dev * dev * ds;
@@ -465,7 +478,6 @@ impl Metrics {
     /// The per-robot metrics, by robot name, as JSON objects.
     pub fn finish(&self, sim: &Simulation) -> Map<String, Value> {
         let mut out = Map::new();
-        let window = (1.0 / self.dt).round().max(1.0) as u64;
         for (i, acc) in self.robots.iter().enumerate() {
             let st = &sim.states()[i];
             let mut m = Map::new();
@@ -477,7 +489,7 @@ impl Metrics {
                 m.insert("straight_wall_distance_error_rms_m".into(), json!(w.straight.rms()));
                 m.insert("straight_wall_distance_error_max_m".into(), json!(w.straight.max()));
                 // its own zigzag, m: a smooth follower's floor (see `straight_series`)
-                m.insert("zigzag_rms_m".into(), json!(zigzag_rms(&w.straight_series, window)));
+                m.insert("zigzag_rms_m".into(), json!(zigzag_rms(&w.straight_series)));
             }
             if let Some(lap) = &acc.lap {
                 m.insert("laps".into(), json!(lap.laps()));
@@ -491,7 +503,7 @@ impl Metrics {
                 m.insert("straight_path_deviation_max_m".into(), json!(f.straight_dev.max()));
                 m.insert("concave_path_deviation_max_m".into(), json!(f.concave_max));
                 m.insert("convex_path_deviation_max_m".into(), json!(f.convex_max));
-                m.insert("zigzag_rms_m".into(), json!(zigzag_rms(&f.straight_series, window)));
+                m.insert("zigzag_rms_m".into(), json!(zigzag_rms(&f.straight_series)));
                 let per_m = if f.travelled > 0.0 { f.reversals as f64 / f.travelled } else { 0.0 };
                 m.insert("turn_reversals_per_m".into(), json!(per_m));
                 m.insert("mirror_lock_fraction".into(), json!(f.mirror_steps as f64 / steps));
@@ -536,9 +548,33 @@ fn chain_offset(world: &WorldSpec, roles: &[Role], i: usize) -> f64 {
     0.0
 }
 
-/// RMS of a signal after removing its centred moving average over `window` samples,
-/// computed within runs of consecutive steps (straight stretches) only.
-pub fn zigzag_rms(series: &[(u64, f64)], window: u64) -> f64 {
+/// Longest wavelength of lateral motion the zigzag keeps, m of travel: the window
+/// of the moving average it subtracts. Section 4.3's wave, a follower swinging
+/// between its target and a mirror target across the wall and back, has
+/// wavelengths of some 10-30 cm of travel at the paper's speed and distances
+/// (Fig. 5); 40 cm keeps it and drops drifts along a straight wall
+/// (docs/model.md#metrics).
+pub const ZIGZAG_LONG_M: f64 = 0.40;
+/// Window of the moving average that smooths the zigzag's signal first, m of travel:
+/// wiggles shorter than a few cm (a 2.6 mm step's noise, not a wave) are dropped.
+pub const ZIGZAG_SHORT_M: f64 = 0.02;
+/// Spacing at which the zigzag's signal is resampled along the robot's path, m.
+pub const ZIGZAG_STEP_M: f64 = 0.002;
+
+/// The zigzag of a lateral signal `(step, arc length m, value m)` sampled on
+/// straight stretches (docs/model.md#metrics): within each run of consecutive steps
+/// the signal is resampled every [`ZIGZAG_STEP_M`] of the robot's own travel
+/// (linear interpolation; a robot turning on the spot adds nothing), smoothed by a
+/// centred moving average over `2 round(ZIGZAG_SHORT_M / (2 step)) + 1` samples (2.2
+/// cm), and its centred moving average over `2 round(ZIGZAG_LONG_M / (2 step)) + 1`
+/// samples (40.2 cm) is subtracted: a band of wavelengths from a few cm to about
+/// 40 cm of travel (gain 0.87-1.2 from 10 to 40 cm, 0.7 at 5 cm and 50 cm, 0.25 at
+/// 1 m), the same at any speed or time step. RMS of the result over all runs, without the
+/// half long window at each end of a run (runs shorter than the long window add
+/// nothing); 0 without samples.
+pub fn zigzag_rms(series: &[(u64, f64, f64)]) -> f64 {
+    let half_long = (ZIGZAG_LONG_M / (2.0 * ZIGZAG_STEP_M)).round() as usize;
+    let half_short = (ZIGZAG_SHORT_M / (2.0 * ZIGZAG_STEP_M)).round() as usize;
     let mut stat = Stat::default();
     let mut start = 0;
     while start < series.len() {
@@ -546,22 +582,43 @@ pub fn zigzag_rms(series: &[(u64, f64)], window: u64) -> f64 {
         while end < series.len() && series[end].0 == series[end - 1].0 + 1 {
             end += 1;
         }
-        let run = &series[start..end];
-        if run.len() as u64 >= window {
-            let half = (window / 2) as usize;
-            let mut prefix = vec![0.0];
-            for (_, v) in run {
-                prefix.push(prefix.last().copied().unwrap_or(0.0) + v);
+        let grid = resample(&series[start..end], ZIGZAG_STEP_M);
+        if grid.len() > 2 * half_long {
+            let mut prefix = Vec::with_capacity(grid.len() + 1);
+            prefix.push(0.0);
+            for v in &grid {
+                prefix.push(prefix[prefix.len() - 1] + v);
             }
-            for k in half..run.len().saturating_sub(half) {
-                let (a, b) = (k - half, (k + half + 1).min(run.len()));
-                let mean = (prefix[b] - prefix[a]) / (b - a) as f64;
-                stat.add(run[k].1 - mean);
+            let mean = |k: usize, h: usize| (prefix[k + h + 1] - prefix[k - h]) / (2 * h + 1) as f64;
+            for k in half_long..grid.len() - half_long {
+                stat.add(mean(k, half_short) - mean(k, half_long));
             }
         }
         start = end;
     }
     stat.rms()
+}
+
+/// Values of `(step, arc length, value)` samples at arc lengths `s_0 + k step`
+/// (linear interpolation between samples; samples that do not advance are skipped).
+fn resample(run: &[(u64, f64, f64)], step: f64) -> Vec<f64> {
+    let Some(&(_, s0, v0)) = run.first() else { return Vec::new() };
+    let mut out = vec![v0];
+    let (mut s_prev, mut v_prev) = (s0, v0);
+    for &(_, s, v) in &run[1..] {
+        if s <= s_prev {
+            continue;
+        }
+        loop {
+            let target = s0 + out.len() as f64 * step;
+            if target > s {
+                break;
+            }
+            out.push(v_prev + (v - v_prev) * (target - s_prev) / (s - s_prev));
+        }
+        (s_prev, v_prev) = (s, v);
+    }
+    out
 }
 
 /// Distance from `p` to a polyline, m (infinity for an empty one).
@@ -621,23 +678,49 @@ mod tests {
         assert!(!c[5].is_concave_from(Vec2::new(0.3, 0.45)));
     }
 
-    #[test]
-    fn zigzag_removes_the_trend() {
-        let ramp: Vec<(u64, f64)> = (0..100).map(|k| (k, k as f64 * 0.01)).collect();
-        assert!(zigzag_rms(&ramp, 11) < 1e-9);
-        let zig: Vec<(u64, f64)> = (0..100).map(|k| (k, if k % 2 == 0 { 0.01 } else { -0.01 })).collect();
-        assert!((zigzag_rms(&zig, 11) - 0.01).abs() < 2e-3);
+    /// `f(s)` sampled every 2.6 mm of travel (the paper's 8 cm/s at 32 ms) over `len` m,
+    /// one straight run.
+    fn along(len: f64, f: impl Fn(f64) -> f64) -> Vec<(u64, f64, f64)> {
+        (0..=(len / 0.0026) as u64).map(|k| (k, k as f64 * 0.0026, f(k as f64 * 0.0026))).collect()
     }
 
-    /// paper-fig5 for 10 s with seed 7 and `overrides`: (leader's, follower's)
-    /// `zigzag_rms_m`, m.
+    #[test]
+    fn zigzag_keeps_waves_of_a_few_cm_to_40_cm_and_drops_the_rest() {
+        use std::f64::consts::TAU;
+        let wave = |lambda: f64| move |s: f64| 0.01 * (TAU * s / lambda).sin();
+        // a drift and a slow swing along the wall: not a zigzag
+        assert!(zigzag_rms(&along(1.0, |s| 0.02 * s - 0.005)) < 1e-9);
+        assert!(zigzag_rms(&along(1.0, wave(2.0))) < 0.15 * 0.01 / 2f64.sqrt());
+        // the paper's wave, 10-20 cm: kept (a 1 cm amplitude is 7.1 mm RMS)
+        for lambda in [0.1, 0.15, 0.2, 0.3, 0.4] {
+            let gain = zigzag_rms(&along(1.2, wave(lambda))) / (0.01 / 2f64.sqrt());
+            assert!((0.8..1.3).contains(&gain), "{lambda} m: gain {gain}");
+        }
+        // a wiggle of 1 cm: mostly dropped
+        assert!(zigzag_rms(&along(1.0, wave(0.01))) < 0.15 * 0.01 / 2f64.sqrt());
+        // the same wave at another speed (samples 1 mm apart): the same zigzag
+        let slow: Vec<(u64, f64, f64)> =
+            (0..=1200).map(|k| (k, k as f64 * 0.001, wave(0.15)(k as f64 * 0.001))).collect();
+        let fast = zigzag_rms(&along(1.2, wave(0.15)));
+        assert!((zigzag_rms(&slow) - fast).abs() < 0.03 * fast);
+        // a run shorter than the long window, or a gap in the steps, adds nothing
+        assert_eq!(zigzag_rms(&along(0.35, wave(0.15))), 0.0);
+        let mut split = along(0.6, wave(0.15));
+        for x in &mut split[115..] {
+            x.0 += 1;
+        }
+        assert_eq!(zigzag_rms(&split), 0.0);
+    }
+
+    /// paper-fig5 as shipped (120 s: the zigzag needs straight stretches longer than
+    /// its 40 cm window, and 10 s hold one) with seed 7 and `overrides`: (leader's,
+    /// follower's) `zigzag_rms_m`, m.
     fn fig5_zigzags(overrides: &[(&str, &str)]) -> (f64, f64) {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper-fig5.toml");
-        let mut o =
-            vec![crate::scenario::Override { path: "experiment.duration_s".into(), value: "10".into() }];
-        o.extend(
-            overrides.iter().map(|&(p, v)| crate::scenario::Override { path: p.into(), value: v.into() }),
-        );
+        let o: Vec<crate::scenario::Override> = overrides
+            .iter()
+            .map(|&(p, v)| crate::scenario::Override { path: p.into(), value: v.into() })
+            .collect();
         let s = crate::scenario::load(&path, &o, Some(7)).expect("paper-fig5 loads");
         let r = crate::run::simulate(&s, 1).expect("paper-fig5 runs");
         let z = |robot: &str| {

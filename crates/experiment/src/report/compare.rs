@@ -35,7 +35,7 @@ const ROWS: [(&str, &str, f64, &str); 8] = [
 
 /// The row under the follower's zigzag: the leader's own zigzag (`zigzag_rms_m` of
 /// the wall follower, docs/model.md#metrics), mm.
-const LEADER_ZIGZAG: &str = "leader's own zigzag, a smooth follower's floor (mm)";
+const LEADER_ZIGZAG: &str = "leader's own zigzag, what a follower driving straight scores (mm)";
 
 /// Variants of path + gated on paper-fig5 that remove one source of error after
 /// another, to show what limits the design: label and extra overrides.
@@ -210,10 +210,11 @@ pub fn write_comparison(
     let _ = writeln!(
         md,
         "\nThe follower's zigzag is measured against the leader's trail, which wiggles itself: the \
-         leader's own zigzag (its signed wall distance error on its straights, detrended the same \
-         way) is the floor of a follower that drives smoothly, since no follower sees \
-         sub-millimetre wiggles through range & bearing noise. path + gated: {:.2} mm, its leader's \
-         floor {:.2} mm.",
+         leader's own zigzag (its signed wall distance error on its straights, band-limited the \
+         same way) is what a follower driving a straight line scores. A follower that follows the \
+         trail copies part of the leader's longer waves and can score less; it cannot copy \
+         millimetre wiggles it does not see through range & bearing noise. path + gated: {:.2} mm, \
+         its leader's own {:.2} mm.",
         mean(&vals(&c.fig5[3], "follower", "zigzag_rms_m")) * 1e3,
         mean(&vals(&c.fig5[3], "leader", "zigzag_rms_m")) * 1e3
     );
