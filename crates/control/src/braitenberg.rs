@@ -30,9 +30,9 @@ impl Default for BraitenbergParams {
             weights_right: [1.2, 0.8, 0.4, 0.1, 0.1, -0.4, -0.8, -1.0],
             bias: 0.5,
             max_speed_m_s: 0.10,
-            wheel_radius_m: 0.0205,
-            ir_floor: 67.19,
-            ir_full_scale: 1465.73,
+            wheel_radius_m: crate::epuck::WHEEL_RADIUS_M,
+            ir_floor: crate::epuck::IR_RESPONSE[9].raw,
+            ir_full_scale: crate::epuck::IR_RESPONSE[2].raw,
         }
     }
 }

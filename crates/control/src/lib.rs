@@ -15,6 +15,7 @@
 #![warn(missing_docs)]
 
 pub mod braitenberg;
+pub mod epuck;
 pub mod math;
 pub mod path;
 pub mod track;

@@ -3,6 +3,7 @@
 //! knows nothing of files.
 
 use crate::geometry::{Pose, Vec2};
+use wallfollow_control::epuck;
 
 /// A wall: a polyline, closed (rooms, pillars) or open (thin free-standing walls).
 #[derive(Debug, Clone, PartialEq)]
@@ -13,7 +14,8 @@ pub struct WallSpec {
     pub closed: bool,
 }
 
-/// The e-puck's body and drive (paper eq. (1)-(3)). Sources in `../shared/guide/epuck.md`.
+/// The e-puck's body and drive (paper eq. (1)-(3)). Defaults from
+/// [`wallfollow_control::epuck`], which names the sources.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BodyParams {
     /// Body radius, m (ARGoS: 0.035; Enki: 0.037).
@@ -29,10 +31,10 @@ pub struct BodyParams {
 impl Default for BodyParams {
     fn default() -> Self {
         BodyParams {
-            radius_m: 0.035,
-            wheel_radius_m: 0.0205,
-            axle_m: 0.053,
-            max_wheel_rad_s: 2.0 * core::f64::consts::PI,
+            radius_m: epuck::BODY_RADIUS_M,
+            wheel_radius_m: epuck::WHEEL_RADIUS_M,
+            axle_m: epuck::AXLE_M,
+            max_wheel_rad_s: epuck::MAX_WHEEL_RAD_S,
         }
     }
 }
@@ -54,13 +56,14 @@ pub struct RobotSpec {
 /// The 8 IR proximity sensors (one model for all robots).
 #[derive(Debug, Clone, PartialEq)]
 pub struct IrParams {
-    /// Sensor positions in the robot frame, m (Webots e-puck, epuck.md).
+    /// Sensor positions in the robot frame, m (default [`epuck::IR_POSITIONS_M`]).
     pub positions: [Vec2; 8],
-    /// Sensor directions in the robot frame, rad CCW from forward (Webots, epuck.md).
+    /// Sensor directions in the robot frame, rad CCW from forward (default
+    /// [`epuck::IR_ANGLES_RAD`]).
     pub angles_rad: [f64; 8],
     /// Response table: (distance from the sensor m, raw value, noise sigma as a
     /// fraction of the value), increasing distances; linear interpolation, clamped at
-    /// both ends (Webots `E-puckDistanceSensor.proto`, epuck.md).
+    /// both ends (default [`epuck::IR_RESPONSE`]).
     pub table: Vec<(f64, f64, f64)>,
     /// Multiplier of the table's noise (0 = noiseless, 1 = the table's).
     pub noise_scale: f64,
@@ -78,43 +81,11 @@ pub struct IrParams {
 
 impl Default for IrParams {
     fn default() -> Self {
-        let deg = |d: f64| d.to_radians();
         IrParams {
-            // Webots positions, epuck.md
-            positions: [
-                Vec2::new(0.030, -0.010),
-                Vec2::new(0.022, -0.025),
-                Vec2::new(0.0, -0.031),
-                Vec2::new(-0.030, -0.015),
-                Vec2::new(-0.030, 0.015),
-                Vec2::new(0.0, 0.031),
-                Vec2::new(0.022, 0.025),
-                Vec2::new(0.030, 0.010),
-            ],
-            // Webots mounting angles, epuck.md
-            angles_rad: [
-                deg(-17.2),
-                deg(-45.9),
-                deg(-90.0),
-                deg(-151.5),
-                deg(151.2),
-                deg(90.0),
-                deg(45.8),
-                deg(17.1),
-            ],
-            // Webots E-puckDistanceSensor lookup table, epuck.md
-            table: vec![
-                (0.0, 4095.0, 0.002),
-                (0.005, 2133.33, 0.003),
-                (0.01, 1465.73, 0.007),
-                (0.015, 601.46, 0.0406),
-                (0.02, 383.84, 0.01472),
-                (0.03, 234.93, 0.0241),
-                (0.04, 158.03, 0.0287),
-                (0.05, 120.0, 0.04225),
-                (0.06, 104.09, 0.03065),
-                (0.07, 67.19, 0.04897),
-            ],
+            // the e-puck's facts (Webots' E-puck.proto and E-puckDistanceSensor.proto)
+            positions: epuck::IR_POSITIONS_M.map(|[x, y]| Vec2::new(x, y)),
+            angles_rad: epuck::IR_ANGLES_RAD,
+            table: epuck::IR_RESPONSE.iter().map(|p| (p.distance_m, p.raw, p.sigma_fraction)).collect(),
             noise_scale: 1.0,
             // Enki's three rays over +-15 degrees (epuck.md)
             ray_offsets_rad: vec![-15f64.to_radians(), 0.0, 15f64.to_radians()],
