@@ -34,6 +34,7 @@
 //! its target beside it are not obstacles; it keeps the side it chose for up to a
 //! quarter turn; and with nothing straight ahead it turns away while driving on.
 
+use crate::epuck::IR_ANGLES_RAD;
 use crate::math::wrap_angle;
 use crate::path::{Trail, pursue};
 use crate::tracker::{HISTORY, OdomPose, Tracker, TrackerParams};
@@ -152,15 +153,6 @@ const YIELD_MAX_S: f64 = 1.0;
 const BACK_OFF_CLOSING_M_S: f64 = 0.02;
 /// ... at this speed, m/s, if its rear IR sensors (ps3, ps4) see nothing.
 const BACK_OFF_SPEED_M_S: f64 = 0.03;
-
-/// Bearings of the e-puck's IR sensors ps0..ps7 in the robot frame, rad (Webots'
-/// mounting angles, epuck.md: -17.2, -45.9, -90, -151.5, 151.2, 90, 45.9, 17.2 deg).
-pub const IR_ANGLES_RAD: [f64; IR_COUNT] =
-    [deg(-17.2), deg(-45.9), deg(-90.0), deg(-151.5), deg(151.2), deg(90.0), deg(45.9), deg(17.2)];
-
-const fn deg(d: f64) -> f64 {
-    d * core::f64::consts::PI / 180.0
-}
 
 /// A robot received nearer than this, m, ...
 const ROBOT_BESIDE_RANGE_M: f64 = 0.15;
