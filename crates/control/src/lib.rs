@@ -16,6 +16,7 @@
 
 pub mod braitenberg;
 pub mod epuck;
+pub mod kinematics;
 pub mod math;
 pub mod path;
 pub mod track;
@@ -23,8 +24,9 @@ pub mod tracker;
 pub mod wall_follow;
 
 pub use braitenberg::{Braitenberg, BraitenbergParams};
+pub use kinematics::OdomPose;
 pub use track::{MirrorFilter, Track, TrackMode, TrackParams};
-pub use tracker::{OdomPose, Tracker, TrackerParams};
+pub use tracker::{Tracker, TrackerParams};
 pub use wall_follow::{Side, WallFollow, WallFollowParams};
 
 /// Number of IR proximity sensors on the e-puck (ps0 front-right ... ps7 front-left,

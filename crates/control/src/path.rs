@@ -5,8 +5,8 @@
 //! the paper reports in section 4.3; modeling.md: pursuit of the current position
 //! cuts in by about `D^2 / (2 R_c)`).
 
+use crate::kinematics::OdomPose;
 use crate::math::sqrt;
-use crate::tracker::OdomPose;
 
 /// Most points a trail keeps (oldest dropped first).
 pub const TRAIL_CAPACITY: usize = 256;

@@ -35,9 +35,10 @@
 //! quarter turn; and with nothing straight ahead it turns away while driving on.
 
 use crate::epuck::IR_ANGLES_RAD;
+use crate::kinematics::OdomPose;
 use crate::math::wrap_angle;
 use crate::path::{Trail, pursue};
-use crate::tracker::{HISTORY, OdomPose, Tracker, TrackerParams};
+use crate::tracker::{HISTORY, Tracker, TrackerParams};
 use crate::wall_follow::saturate;
 use crate::{Controller, Decision, IR_COUNT, Mode, Readings, RobotId, WheelCommand};
 
@@ -654,7 +655,7 @@ mod tests {
 mod path_tests {
     use super::*;
     use crate::RabReading;
-    use crate::tracker::OdomPose;
+    use crate::kinematics::OdomPose;
 
     /// A path follower with the gated tracker, otherwise the defaults.
     fn path_gated() -> Track {

@@ -26,51 +26,9 @@
 //! acceleration noise (a simple manoeuvre detector) so it keeps up rather than
 //! losing the target out of its gate.
 
+use crate::kinematics::OdomPose;
 use crate::math::{atan2, cos, sin, sqrt, wrap_angle};
 use crate::{RabReading, RobotId};
-
-/// A pose of the follower in its own odometry frame (m, m, rad).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct OdomPose {
-    /// x, m.
-    pub x: f64,
-    /// y, m.
-    pub y: f64,
-    /// Heading, rad.
-    pub theta: f64,
-}
-
-impl OdomPose {
-    /// Dead-reckons one period of wheel speeds `left`, `right` (rad/s) for `dt` s on
-    /// wheels of radius `wheel_radius_m` and axle `axle_m` (exact arc, eq. (1)-(3)).
-    pub fn advance(&mut self, left: f64, right: f64, dt: f64, wheel_radius_m: f64, axle_m: f64) {
-        let v = 0.5 * wheel_radius_m * (left + right);
-        let w = wheel_radius_m * (right - left) / axle_m;
-        let th1 = self.theta + w * dt;
-        if (w * dt).abs() < 1e-9 {
-            let mid = self.theta + 0.5 * w * dt;
-            self.x += v * dt * cos(mid);
-            self.y += v * dt * sin(mid);
-        } else {
-            let k = v / w;
-            self.x += k * (sin(th1) - sin(self.theta));
-            self.y -= k * (cos(th1) - cos(self.theta));
-        }
-        self.theta = wrap_angle(th1);
-    }
-
-    /// A point at `bearing` (rad) and `range` (m) from this pose, in the odometry frame.
-    pub fn point_at(&self, bearing: f64, range: f64) -> (f64, f64) {
-        let a = self.theta + bearing;
-        (self.x + range * cos(a), self.y + range * sin(a))
-    }
-
-    /// Bearing (rad) and range (m) of an odometry-frame point from this pose.
-    pub fn polar_of(&self, p: (f64, f64)) -> (f64, f64) {
-        let (dx, dy) = (p.0 - self.x, p.1 - self.y);
-        (wrap_angle(atan2(dy, dx) - self.theta), sqrt(dx * dx + dy * dy))
-    }
-}
 
 /// Parameters of the tracker.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -720,17 +678,6 @@ mod tests {
 
     fn det(b: f64, r: f64, s: RobotId) -> RabReading {
         RabReading { bearing_rad: b, range_m: r, sender: s }
-    }
-
-    #[test]
-    fn odometry_quarter_circle() {
-        let mut p = OdomPose::default();
-        // wheels giving v = 0.1, w = pi/2 for 1 s on R_w = 0.02, l = 0.05
-        let (v, w) = (0.1, core::f64::consts::FRAC_PI_2);
-        let (l, r) = ((v - w * 0.025) / 0.02, (v + w * 0.025) / 0.02);
-        p.advance(l, r, 1.0, 0.02, 0.05);
-        let rad = v / w;
-        assert!((p.x - rad).abs() < 1e-12 && (p.y - rad).abs() < 1e-12);
     }
 
     #[test]
