@@ -90,10 +90,14 @@ pub enum Mode {
     TargetLost,
     /// Braitenberg obstacle avoidance (benchmark workload).
     Braitenberg,
+    /// A mode of a controller written outside this crate, by the name it is logged
+    /// under (lower case and underscores, like the others: `"docking"`). Names
+    /// that a built-in mode logs are best avoided: the logs could not tell them apart.
+    Custom(&'static str),
 }
 
 impl Mode {
-    /// Stable lower-case name used in logs.
+    /// Stable lower-case name used in logs (a [`Mode::Custom`] mode's own name).
     pub fn as_str(self) -> &'static str {
         match self {
             Mode::WallFollow => "wall_follow",
@@ -102,6 +106,7 @@ impl Mode {
             Mode::Avoiding => "avoiding",
             Mode::TargetLost => "target_lost",
             Mode::Braitenberg => "braitenberg",
+            Mode::Custom(name) => name,
         }
     }
 }
@@ -127,5 +132,27 @@ pub trait Controller {
 impl<C: Controller + ?Sized> Controller for &mut C {
     fn step(&mut self, readings: &Readings<'_>) -> Decision {
         (**self).step(readings)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mode_names_are_stable_and_custom_modes_keep_theirs() {
+        let names = [
+            (Mode::WallFollow, "wall_follow"),
+            (Mode::WallLost, "wall_lost"),
+            (Mode::Tracking, "tracking"),
+            (Mode::Avoiding, "avoiding"),
+            (Mode::TargetLost, "target_lost"),
+            (Mode::Braitenberg, "braitenberg"),
+            (Mode::Custom("docking"), "docking"),
+        ];
+        for (m, n) in names {
+            assert_eq!(m.as_str(), n);
+        }
+        assert_ne!(Mode::Custom("a"), Mode::Custom("b"));
     }
 }
