@@ -1,5 +1,5 @@
 //! The leader's wall sensing disturbed by a close follower (paper section 4.3, the
-//! convex-mirror body returns of rab.rs): the leader steers on its nearest own
+//! convex-mirror body returns of rab/body_reflection.rs): the leader steers on its nearest own
 //! return; a follower's body return must lose to the wall when the follower keeps
 //! its distance and win when it comes close.
 
