@@ -17,7 +17,7 @@ use wallfollow_sim::{
 /// Overlap tolerance of the checks, m.
 const EPS: f64 = 1e-9;
 /// The simulator integrates an arc as chords of at most this turn
-/// (`MAX_SUBSTEP_TURN_RAD` in simulation.rs); a move that turns less is one chord.
+/// (`MAX_SUBSTEP_TURN_RAD` in simulation/motion.rs); a move that turns less is one chord.
 const SIM_CHORD_TURN_RAD: f64 = 0.2;
 
 #[derive(Debug, Clone)]

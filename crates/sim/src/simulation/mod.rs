@@ -1,0 +1,307 @@
+//! The simulation loop: sense and decide for every robot, plan every move against
+//! the start-of-step state and find the robots whose moves meet (all in parallel if
+//! asked), apply the others, re-plan those one by one in robot order, then
+//! clearances and contacts (in parallel).
+//!
+//! Determinism: every robot draws its noise from its own streams, the parallel
+//! phases read only the state at the start of their phase and write their own
+//! robot's entry, and the serial re-planning goes in index order, so results are
+//! bit-identical for any thread count.
+//!
+//! # Layout
+//! This file holds the world and its public face; the phases of a step are in
+//! `step.rs`, the parallel helpers in `parallel.rs`, a robot's move in `motion.rs`,
+//! contacts and clearances in `contacts.rs`, and sensing (noise streams, the
+//! per-thread buffers, the hand-over to the controller) in `sensing.rs`.
+
+mod contacts;
+mod motion;
+mod parallel;
+mod sensing;
+mod step;
+
+pub use contacts::{CLEARANCE_HORIZON_M, CONTACT_TOLERANCE_M, Contact};
+
+use crate::bodies::Bodies;
+use crate::geometry::{Pose, Vec2};
+use crate::ir::IrModel;
+use crate::rab::{Detection, RabMedium};
+use crate::spec::{RobotSpec, WorldSpec};
+use crate::walls::Walls;
+use motion::{Move, WorldView};
+use parallel::PoolRef;
+use sensing::Agent;
+use step::Outcome;
+use wallfollow_control::{Controller, Decision, Mode, RobotId, WheelCommand};
+
+/// A robot's controller, as the simulator holds it.
+pub type BoxedController = Box<dyn Controller + Send>;
+
+/// The ground-truth state of one robot after a step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotState {
+    /// Pose, world frame.
+    pub pose: Pose,
+    /// Wheel speeds that were applied in the last step (after limit and motor gain), rad/s.
+    pub wheels: WheelCommand,
+    /// The controller's last decision.
+    pub decision: Decision,
+    /// IR raw values read in the last step.
+    pub ir_raw: [u16; 8],
+    /// Distance from the body's rim to the nearest wall or other body, m (capped at
+    /// [`CLEARANCE_HORIZON_M`]).
+    pub clearance_m: f64,
+    /// Whether the robot is in contact now.
+    pub touching: bool,
+    /// What stopped the robot's move in the last step, if anything.
+    pub blocked_by: Option<Contact>,
+    /// Number of contact events so far (a contact that starts; staying in contact is one event).
+    pub contacts: u64,
+}
+
+/// Errors in a world description the simulator cannot run.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum SimError {
+    /// The number of controllers differs from the number of robots.
+    #[error("{robots} robots but {controllers} controllers")]
+    ControllerCount {
+        /// Robots in the spec.
+        robots: usize,
+        /// Controllers given.
+        controllers: usize,
+    },
+    /// A robot starts overlapping a wall.
+    #[error("robot {robot:?} overlaps wall {wall} (segment {segment})")]
+    RobotInWall {
+        /// Robot name.
+        robot: String,
+        /// Wall index.
+        wall: usize,
+        /// Segment index within the wall.
+        segment: usize,
+    },
+    /// Two robots start overlapping.
+    #[error("robots {a:?} and {b:?} overlap")]
+    RobotsOverlap {
+        /// First robot.
+        a: String,
+        /// Second robot.
+        b: String,
+    },
+    /// A parameter is out of its domain.
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// A running world.
+pub struct Simulation {
+    robots: Vec<RobotSpec>,
+    walls: Walls,
+    bodies: Bodies,
+    radii: Vec<f64>,
+    ir: IrModel,
+    rab: RabMedium,
+    agents: Vec<Agent>,
+    states: Vec<RobotState>,
+    poses: Vec<Pose>,
+    dt_s: f64,
+    /// Farthest any robot can move in one step, m (bounds the body-grid queries).
+    max_step_m: f64,
+    steps: u64,
+    threads: usize,
+    pool: PoolRef,
+    /// Per-step buffers, kept to avoid allocating in the loop.
+    moves: Vec<Move>,
+    /// Per robot, what the conflict pass found (reused between steps).
+    conflict: Vec<Outcome>,
+    /// Robots whose clearance must be recomputed after the conflicting moves.
+    dirty: Vec<bool>,
+}
+
+impl Simulation {
+    /// Builds a world; `controllers[i]` drives `spec.robots[i]`.
+    pub fn new(spec: &WorldSpec, controllers: Vec<BoxedController>) -> Result<Self, SimError> {
+        if controllers.len() != spec.robots.len() {
+            return Err(SimError::ControllerCount {
+                robots: spec.robots.len(),
+                controllers: controllers.len(),
+            });
+        }
+        if !(spec.dt_s.is_finite() && spec.dt_s > 0.0) {
+            return Err(SimError::Invalid(format!("dt_s must be positive, got {}", spec.dt_s)));
+        }
+        if spec.ir.table.is_empty() {
+            return Err(SimError::Invalid("the IR response table is empty".into()));
+        }
+        if spec.robots.len() > RobotId::MAX as usize {
+            return Err(SimError::Invalid(format!("at most {} robots", RobotId::MAX)));
+        }
+        let walls = Walls::new(&spec.walls);
+        let radii: Vec<f64> = spec.robots.iter().map(|r| r.body.radius_m).collect();
+        let mut bodies = Bodies::new();
+        bodies.rebuild(spec.robots.iter().map(|r| r.pose.position()), &radii);
+        for (i, r) in spec.robots.iter().enumerate() {
+            let p = r.pose.position();
+            let rad = r.body.radius_m;
+            let mut bad = None;
+            walls.near(p - Vec2::new(rad, rad), p + Vec2::new(rad, rad), |k, s| {
+                if bad.is_none() && s.distance(p) < rad {
+                    bad = Some(k);
+                }
+            });
+            if let Some(k) = bad {
+                let id = walls.id(k);
+                return Err(SimError::RobotInWall {
+                    robot: r.name.clone(),
+                    wall: id.wall as usize,
+                    segment: id.segment as usize,
+                });
+            }
+            // other robots, through the body grid (the first overlapping pair by index)
+            let mut other = None;
+            bodies.near(p - Vec2::new(rad, rad), p + Vec2::new(rad, rad), |j| {
+                let j = j as usize;
+                let o = &spec.robots[j];
+                if j > i
+                    && (o.pose.position() - p).norm() < rad + o.body.radius_m
+                    && other.is_none_or(|k| j < k)
+                {
+                    other = Some(j);
+                }
+            });
+            if let Some(j) = other {
+                return Err(SimError::RobotsOverlap { a: r.name.clone(), b: spec.robots[j].name.clone() });
+            }
+        }
+        let rab_cap = if spec.rab.enabled { 64 } else { 0 };
+        let agents = controllers
+            .into_iter()
+            .enumerate()
+            .map(|(i, controller)| Agent::new(controller, spec.seed, i, rab_cap))
+            .collect();
+        let states = spec
+            .robots
+            .iter()
+            .map(|r| RobotState {
+                pose: r.pose,
+                wheels: WheelCommand::default(),
+                decision: Decision {
+                    wheels: WheelCommand::default(),
+                    mode: Mode::Tracking,
+                    steered_to: None,
+                },
+                ir_raw: [0; 8],
+                clearance_m: CLEARANCE_HORIZON_M,
+                touching: false,
+                blocked_by: None,
+                contacts: 0,
+            })
+            .collect();
+        let mut sim = Simulation {
+            poses: spec.robots.iter().map(|r| r.pose).collect(),
+            robots: spec.robots.clone(),
+            walls,
+            bodies,
+            radii,
+            ir: IrModel::new(spec.ir.clone()),
+            rab: RabMedium::new(spec.rab),
+            agents,
+            states,
+            dt_s: spec.dt_s,
+            max_step_m: spec
+                .robots
+                .iter()
+                .map(|r| {
+                    r.body.max_wheel_rad_s
+                        * r.body.wheel_radius_m
+                        * r.motor_gain[0].max(r.motor_gain[1])
+                        * spec.dt_s
+                })
+                .fold(0.0, f64::max)
+                + 1e-3,
+            steps: 0,
+            threads: 1,
+            pool: None,
+            moves: Vec::new(),
+            conflict: Vec::new(),
+            dirty: Vec::new(),
+        };
+        for i in 0..sim.robots.len() {
+            sim.states[i].clearance_m = sim.view().clearance(i);
+            sim.states[i].touching = sim.states[i].clearance_m < CONTACT_TOLERANCE_M;
+        }
+        Ok(sim)
+    }
+
+    /// Runs sensing and control on `threads` threads (1 = this thread). Results do
+    /// not depend on it.
+    pub fn set_threads(&mut self, threads: usize) {
+        self.threads = threads.max(1);
+        self.pool = parallel::pool_of(self.threads);
+    }
+
+    /// Control period, s.
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    /// Steps done.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Simulated time, s.
+    pub fn time_s(&self) -> f64 {
+        self.steps as f64 * self.dt_s
+    }
+
+    /// The robots as specified.
+    pub fn robots(&self) -> &[RobotSpec] {
+        &self.robots
+    }
+
+    /// The robots' current states.
+    pub fn states(&self) -> &[RobotState] {
+        &self.states
+    }
+
+    /// What robot `i` received in the last step, with provenance.
+    pub fn detections(&self, i: usize) -> &[Detection] {
+        &self.agents[i].detections
+    }
+
+    /// The walls.
+    pub fn walls(&self) -> &Walls {
+        &self.walls
+    }
+
+    /// Advances the world by one control period.
+    pub fn step(&mut self) {
+        self.step_n(1);
+    }
+
+    /// Advances the world by `n` control periods, as `n` calls of [`Self::step`]
+    /// would (the same results), with one hand-over to the threads for all of them
+    /// (the steps run on the pool's first worker while the others stay awake).
+    pub fn step_n(&mut self, n: u64) {
+        // (a cheap copy without the `parallel` feature, an `Arc` with it)
+        #[cfg_attr(not(feature = "parallel"), allow(clippy::clone_on_copy))]
+        let pool = self.pool.clone();
+        parallel::with_workers_awake(&pool, self, &|sim: &mut Simulation| {
+            for _ in 0..n {
+                sim.step_inner();
+            }
+        });
+    }
+
+    fn view(&self) -> WorldView<'_> {
+        WorldView {
+            robots: &self.robots,
+            walls: &self.walls,
+            bodies: &self.bodies,
+            poses: &self.poses,
+            radii: &self.radii,
+            max_step_m: self.max_step_m,
+        }
+    }
+}

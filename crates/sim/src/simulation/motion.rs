@@ -1,0 +1,145 @@
+//! Motion: a robot's move along its arc for one step (paper eq. (1)-(3)), cut into
+//! sub-steps, stopped at the first contact with a wall or another body and slid
+//! along it.
+
+use crate::bodies::Bodies;
+use crate::geometry::{Pose, Vec2, sweep_disc_disc, sweep_disc_segment};
+use crate::kinematics::{actual_wheels, body_speeds, integrate_from};
+use crate::simulation::{Contact, RobotState};
+use crate::spec::RobotSpec;
+use crate::walls::Walls;
+use wallfollow_control::{RobotId, WheelCommand};
+
+/// Gap left when a move is stopped at a contact, m.
+const CONTACT_BACKOFF_M: f64 = 1e-7;
+/// Largest heading change per collision sub-step, rad (chord sagitta < 0.5% of the turn radius).
+const MAX_SUBSTEP_TURN_RAD: f64 = 0.2;
+
+/// A planned move of one robot in one step.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Move {
+    /// Where the robot starts, world frame, m.
+    pub from: Vec2,
+    /// Where it ends.
+    pub to: Pose,
+    /// The wheel speeds applied (after limit and motor gain), rad/s.
+    pub wheels: WheelCommand,
+    /// What stopped it, if anything.
+    pub blocked: Option<Contact>,
+}
+
+impl Move {
+    /// Commits the move to a robot's pose and state.
+    pub fn apply_to(&self, pose: &mut Pose, st: &mut RobotState) {
+        *pose = self.to;
+        st.pose = self.to;
+        st.wheels = self.wheels;
+        st.blocked_by = self.blocked;
+    }
+}
+
+/// The parts of the world that moves and clearances read (everything but the
+/// controllers, which are not shared between threads).
+pub(super) struct WorldView<'a> {
+    pub robots: &'a [RobotSpec],
+    pub walls: &'a Walls,
+    pub bodies: &'a Bodies,
+    /// The robots' poses (empty in the phase that reads planned moves only).
+    pub poses: &'a [Pose],
+    pub radii: &'a [f64],
+    /// Farthest any robot can move in one step, m.
+    pub max_step_m: f64,
+}
+
+impl WorldView<'_> {
+    /// Plans robot `i`'s move along its arc for `dt` against the walls and the other
+    /// robots where they are now, stopping translation at the first contact (a disc
+    /// may always turn in place). Reads only; [`Move::apply_to`] commits it.
+    pub fn plan_move(&self, i: usize, wheels: WheelCommand, dt: f64) -> Move {
+        self.plan_move_from(i, wheels, dt, self.poses[i].theta.sin_cos())
+    }
+
+    /// [`Self::plan_move`] given `(sin, cos)` of the robot's heading.
+    pub fn plan_move_from(&self, i: usize, wheels: WheelCommand, dt: f64, sin_cos: (f64, f64)) -> Move {
+        let spec = &self.robots[i];
+        let (l, r) = actual_wheels(&spec.body, spec.motor_gain, wheels.left_rad_s, wheels.right_rad_s);
+        let (v, w) = body_speeds(&spec.body, l, r);
+        let start = self.poses[i];
+        let end = integrate_from(start, sin_cos, v, w, dt);
+        let rad = spec.body.radius_m;
+        let n = ((w * dt).abs() / MAX_SUBSTEP_TURN_RAD).ceil().max(1.0) as usize;
+        let mut cur = start.position();
+        let mut blocked = None;
+        for k in 1..=n {
+            let next = if k == n {
+                end.position()
+            } else {
+                integrate_from(start, sin_cos, v, w, dt * k as f64 / n as f64).position()
+            };
+            match self.first_contact(i, cur, next, rad) {
+                None => cur = next,
+                Some((t, normal, with)) => {
+                    let len = (next - cur).norm();
+                    let back = if len > 0.0 { CONTACT_BACKOFF_M / len } else { 0.0 };
+                    let stop = cur + (next - cur) * (t - back).max(0.0);
+                    // slide along the contact for the rest of this sub-step
+                    let rest = (next - cur) * (1.0 - t);
+                    let into = rest.dot(normal);
+                    let slide = if into < 0.0 { rest - normal * into } else { rest };
+                    let target = stop + slide;
+                    match self.first_contact(i, stop, target, rad) {
+                        None => cur = target,
+                        Some((t2, _, _)) => {
+                            let l2 = slide.norm();
+                            let b2 = if l2 > 0.0 { CONTACT_BACKOFF_M / l2 } else { 0.0 };
+                            cur = stop + slide * (t2 - b2).max(0.0);
+                        }
+                    }
+                    blocked = Some(with);
+                    break;
+                }
+            }
+        }
+        Move {
+            from: start.position(),
+            to: Pose { x: cur.x, y: cur.y, theta: end.theta },
+            wheels: WheelCommand { left_rad_s: l, right_rad_s: r },
+            blocked,
+        }
+    }
+
+    /// First contact of robot `i`'s disc moving from `a` to `b`: (fraction, outward
+    /// normal at the contact, what it touched).
+    fn first_contact(&self, i: usize, a: Vec2, b: Vec2, rad: f64) -> Option<(f64, Vec2, Contact)> {
+        let m = rad + (b - a).norm();
+        let lo = Vec2::new(a.x.min(b.x), a.y.min(b.y)) - Vec2::new(m, m);
+        let hi = Vec2::new(a.x.max(b.x), a.y.max(b.y)) + Vec2::new(m, m);
+        let mut best: Option<(f64, Vec2, Contact)> = None;
+        self.walls.near(lo, hi, |k, s| {
+            if let Some(t) = sweep_disc_segment(a, b, rad, s)
+                && best.is_none_or(|bb| t < bb.0)
+            {
+                let p = a + (b - a) * t;
+                let normal = (p - s.closest_point(p).0).normalized();
+                best = Some((t, normal, Contact::Wall(self.walls.id(k))));
+            }
+        });
+        // other robots: the grid holds start-of-step positions; robots move at most
+        // a few mm per step, so widen the query by the largest possible move
+        let slack = self.max_step_m;
+        self.bodies.near(lo - Vec2::new(slack, slack), hi + Vec2::new(slack, slack), |j| {
+            let j = j as usize;
+            if j == i {
+                return;
+            }
+            let c = self.poses[j].position();
+            if let Some(t) = sweep_disc_disc(a, b, rad, c, self.radii[j])
+                && best.is_none_or(|bb| t < bb.0)
+            {
+                let p = a + (b - a) * t;
+                best = Some((t, (p - c).normalized(), Contact::Robot(j as RobotId)));
+            }
+        });
+        best
+    }
+}

@@ -1,0 +1,158 @@
+//! The phases of one step, in order (see "How a step runs" in docs/model.md):
+//!
+//! 1. index the bodies where they are at the start of the step;
+//! 2. sense, decide and plan every move from the start-of-step state (parallel);
+//! 3. find the moves that conflict, apply the others and count their contacts from
+//!    the clearances as planned (parallel);
+//! 4. re-plan the conflicting robots one by one in robot order;
+//! 5. recompute the clearances and contacts near re-planned robots.
+
+use super::Simulation;
+use super::contacts::{CLEARANCE_HORIZON_M, update_contacts};
+use super::motion::{Move, WorldView};
+use super::parallel::par_zip3;
+use super::sensing::SenseCtx;
+use crate::geometry::Vec2;
+use crate::simulation::Contact;
+
+/// What the conflict pass finds for one robot: whether its planned move conflicts,
+/// and its contact state before the step (to redo the contact update if its
+/// clearance changes).
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Outcome {
+    conflict: bool,
+    touching: bool,
+    contacts: u64,
+}
+
+impl Simulation {
+    /// One step: the phases in order.
+    pub(super) fn step_inner(&mut self) {
+        let n = self.robots.len();
+        let mut moves = std::mem::take(&mut self.moves);
+        let mut conflict = std::mem::take(&mut self.conflict);
+        moves.resize(n, Move::default());
+        conflict.resize(n, Outcome::default());
+        self.index_bodies();
+        self.sense_and_plan(&mut moves);
+        self.apply_unconflicted(&moves, &mut conflict);
+        self.replan_conflicting(&conflict);
+        self.refresh_near_replanned(&moves, &conflict);
+        self.moves = moves;
+        self.conflict = conflict;
+        self.steps += 1;
+    }
+
+    /// Phase 1: indexes the bodies where they are at the start of the step (and, when
+    /// bodies reflect R&B signals, each one's close neighbours).
+    fn index_bodies(&mut self) {
+        self.bodies.rebuild(self.poses.iter().map(|p| p.position()), &self.radii);
+        let rp = self.rab.params();
+        if rp.enabled && rp.reflections && rp.body_reflectivity > 0.0 {
+            self.bodies.index_close(crate::rab::CLOSE_M);
+        }
+    }
+
+    /// Phase 2: senses, decides and plans every move, from the state at the start of the
+    /// step (in parallel).
+    fn sense_and_plan(&mut self, moves: &mut [Move]) {
+        let dt = self.dt_s;
+        let ctx = SenseCtx {
+            ir: &self.ir,
+            rab: &self.rab,
+            walls: &self.walls,
+            bodies: &self.bodies,
+            poses: &self.poses,
+            dt,
+        };
+        // the view is built field by field (not `self.view()`): agents and states
+        // are borrowed mutably beside it
+        let view = WorldView {
+            robots: &self.robots,
+            walls: &self.walls,
+            bodies: &self.bodies,
+            poses: &self.poses,
+            radii: &self.radii,
+            max_step_m: self.max_step_m,
+        };
+        let this = &view;
+        par_zip3(
+            &self.pool,
+            self.threads,
+            &mut self.agents,
+            &mut self.states,
+            moves,
+            &|i, agent, state, m| {
+                let sin_cos = ctx.sense_and_decide(i, agent, state);
+                *m = this.plan_move_from(i, state.decision.wheels, dt, sin_cos);
+            },
+        );
+    }
+
+    /// Phase 3: in one pass (in parallel): whether each planned move conflicts (a move
+    /// stopped by another robot's start-of-step position is re-planned too: that
+    /// robot may have moved away); each robot's clearance as if every move went as
+    /// planned; and, for the robots without conflict, the move applied and the
+    /// contact update. The pass reads planned moves only, never poses.
+    fn apply_unconflicted(&mut self, planned: &[Move], conflict: &mut [Outcome]) {
+        let view = WorldView {
+            robots: &self.robots,
+            walls: &self.walls,
+            bodies: &self.bodies,
+            poses: &[],
+            radii: &self.radii,
+            max_step_m: self.max_step_m,
+        };
+        let this = &view;
+        par_zip3(&self.pool, self.threads, conflict, &mut self.poses, &mut self.states, &|i, o, pose, st| {
+            let m = &planned[i];
+            let conflicts = matches!(m.blocked, Some(Contact::Robot(_))) || this.conflicts(i, planned);
+            let clearance = this.clearance_with(i, |j| planned[j].to.position());
+            *o = Outcome { conflict: conflicts, touching: st.touching, contacts: st.contacts };
+            if !conflicts {
+                m.apply_to(pose, st);
+                update_contacts(st, clearance);
+            }
+        });
+    }
+
+    /// Phase 4: re-plans the conflicting robots one by one in index order against the
+    /// positions so far.
+    fn replan_conflicting(&mut self, conflict: &[Outcome]) {
+        let dt = self.dt_s;
+        for (i, o) in conflict.iter().enumerate() {
+            if o.conflict {
+                let m = self.view().plan_move(i, self.states[i].decision.wheels, dt);
+                m.apply_to(&mut self.poses[i], &mut self.states[i]);
+            }
+        }
+    }
+
+    /// Phase 5: recomputes a clearance computed from the planned moves if its query could
+    /// see a robot whose move was re-planned (a query reads the bodies whose
+    /// start-of-step centres lie within its box, widened by the largest radius), and
+    /// redoes the contact update from the state before the step.
+    fn refresh_near_replanned(&mut self, moves: &[Move], conflict: &[Outcome]) {
+        let n = self.robots.len();
+        let mut dirty = std::mem::take(&mut self.dirty);
+        dirty.clear();
+        dirty.resize(n, false);
+        let reach = CLEARANCE_HORIZON_M + 2.0 * self.bodies.max_radius() + 2.0 * self.max_step_m;
+        let h = Vec2::new(reach, reach);
+        for (i, o) in conflict.iter().enumerate() {
+            if o.conflict {
+                dirty[i] = true;
+                let from = moves[i].from;
+                self.bodies.near(from - h, from + h, |k| dirty[k as usize] = true);
+            }
+        }
+        for k in (0..n).filter(|&k| dirty[k]) {
+            let clearance = self.view().clearance(k);
+            let st = &mut self.states[k];
+            st.touching = conflict[k].touching;
+            st.contacts = conflict[k].contacts;
+            update_contacts(st, clearance);
+        }
+        self.dirty = dirty;
+    }
+}
