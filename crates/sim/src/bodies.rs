@@ -1,10 +1,28 @@
 //! The robots' bodies as discs, indexed by a grid rebuilt every step.
 
-use crate::geometry::{Vec2, ray_circle};
+use crate::geometry::{Disc, Vec2, ray_circle};
 use crate::grid::{Grid, GridShape};
 
 /// Cell side of the body grid, m: about the IR reach from a robot's centre plus a body.
 const BODY_CELL_M: f64 = 0.15;
+
+/// The body at a slot of [`Bodies`] (a position in the grid's item order).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SlotBody {
+    /// The robot's index.
+    pub index: u32,
+    /// Its disc.
+    pub disc: Disc,
+}
+
+/// The nearest body a ray hits ([`Bodies::ray_cast`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyHit {
+    /// Distance along the ray, m.
+    pub distance_m: f64,
+    /// The robot's index.
+    pub body: usize,
+}
 
 /// Robot discs at the start of a step, with a spatial index.
 #[derive(Debug, Clone)]
@@ -15,7 +33,7 @@ pub struct Bodies {
     grid: Grid,
     /// Centre and radius of each body in the grid's item order, so that a query
     /// reads the discs of a row of cells from contiguous memory.
-    by_cell: Vec<(Vec2, f64)>,
+    by_cell: Vec<Disc>,
     /// Radius of the close-pair index (0 when not built since the last rebuild), m.
     close_m: f64,
     /// Per body (by index), the slots of the bodies whose centres lie within
@@ -82,7 +100,9 @@ impl Bodies {
         self.grid.rebuild_points(self.pos.iter().copied());
         self.by_cell.clear();
         let (pos, radius) = (&self.pos, &self.radius);
-        self.by_cell.extend(self.grid.items().iter().map(|&j| (pos[j as usize], radius[j as usize])));
+        self.by_cell.extend(
+            self.grid.items().iter().map(|&j| Disc { centre: pos[j as usize], radius: radius[j as usize] }),
+        );
         self.close_m = 0.0;
     }
 
@@ -100,7 +120,9 @@ impl Bodies {
             let p = self.pos[i];
             // centres only: the box is not widened by the radius
             self.grid.point_spans(p - h, p + h, |s, e| {
-                for (slot, (&j, &(c, _))) in (s..e).zip(items[s..e].iter().zip(&self.by_cell[s..e])) {
+                for (slot, (&j, &Disc { centre: c, .. })) in
+                    (s..e).zip(items[s..e].iter().zip(&self.by_cell[s..e]))
+                {
                     if j as usize == i || (c - p).norm2() > w2 {
                         continue;
                     }
@@ -131,11 +153,10 @@ impl Bodies {
     }
 
     /// The body at a slot (a position in the grid's item order, as
-    /// [`Self::near_discs`] reports it): index, centre, radius.
+    /// [`Self::near_discs`] reports it).
     #[inline]
-    pub fn slot(&self, slot: u32) -> (u32, Vec2, f64) {
-        let (c, r) = self.by_cell[slot as usize];
-        (self.grid.items()[slot as usize], c, r)
+    pub fn slot(&self, slot: u32) -> SlotBody {
+        SlotBody { index: self.grid.items()[slot as usize], disc: self.by_cell[slot as usize] }
     }
 
     /// Number of bodies.
@@ -181,25 +202,27 @@ impl Bodies {
         let r = Vec2::new(self.max_radius, self.max_radius);
         let items = self.grid.items();
         self.grid.point_spans(lo - r, hi + r, |s, e| {
-            for (k, (&j, &(c, rad))) in items[s..e].iter().zip(&self.by_cell[s..e]).enumerate() {
+            for (k, (&j, &Disc { centre: c, radius: rad })) in
+                items[s..e].iter().zip(&self.by_cell[s..e]).enumerate()
+            {
                 f(j, c, rad, (s + k) as u32);
             }
         });
     }
 
     /// Nearest body hit by the ray `o + s dir` (|dir| = 1), `s <= max_s`, skipping `skip`.
-    pub fn ray_cast(&self, o: Vec2, dir: Vec2, max_s: f64, skip: usize) -> Option<(f64, usize)> {
+    pub fn ray_cast(&self, o: Vec2, dir: Vec2, max_s: f64, skip: usize) -> Option<BodyHit> {
         let end = o + dir * max_s;
         let lo = Vec2::new(o.x.min(end.x), o.y.min(end.y));
         let hi = Vec2::new(o.x.max(end.x), o.y.max(end.y));
-        let mut best: Option<(f64, usize)> = None;
+        let mut best: Option<BodyHit> = None;
         self.near(lo, hi, |j| {
             let j = j as usize;
             if j != skip
                 && let Some(s) = ray_circle(o, dir, self.pos[j], self.radius[j], max_s)
-                && best.is_none_or(|(b, _)| s < b)
+                && best.is_none_or(|b| s < b.distance_m)
             {
-                best = Some((s, j));
+                best = Some(BodyHit { distance_m: s, body: j });
             }
         });
         best

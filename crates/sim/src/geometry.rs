@@ -139,6 +139,15 @@ impl Pose {
     }
 }
 
+/// A disc: a robot's body seen from above.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Disc {
+    /// Centre, world frame, m.
+    pub centre: Vec2,
+    /// Radius, m.
+    pub radius: f64,
+}
+
 /// A wall segment from `a` to `b`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Segment {

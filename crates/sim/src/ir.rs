@@ -8,11 +8,20 @@
 //! rounded and clamped to 0..=4095 as the robot reports them.
 
 use crate::bodies::Bodies;
-use crate::geometry::{Pose, Segment, Vec2, ray_circle};
+use crate::geometry::{Disc, Pose, Segment, Vec2, ray_circle};
 use crate::spec::IrParams;
 use crate::walls::Walls;
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
+
+/// A sensor's response at a distance ([`IrModel::response`]), raw units.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct IrResponse {
+    /// Mean raw value.
+    pub mean: f64,
+    /// Standard deviation of the noise.
+    pub sigma: f64,
+}
 
 /// The IR sensor model.
 #[derive(Debug, Clone)]
@@ -24,8 +33,8 @@ pub struct IrModel {
     /// Farthest a body's rim can be from the robot's centre and still be read, m
     /// (bodies read `1 / body_reflection` times farther than walls).
     body_reach_m: f64,
-    /// [`Self::response`] with nothing in range (mean raw value, sigma).
-    far: (f64, f64),
+    /// [`Self::response`] with nothing in range.
+    far: IrResponse,
     /// Ray directions per sensor (robot frame): the mounting direction plus the
     /// aperture offsets.
     dirs: Vec<[Vec2; 8]>,
@@ -43,7 +52,8 @@ impl IrModel {
         let mount = params.positions.iter().map(|p| p.norm()).fold(0.0, f64::max) + 1e-9;
         let reach_m = mount + max_range_m;
         let body_reach_m = mount + max_range_m * params.body_reflection;
-        let mut model = IrModel { params, max_range_m, reach_m, body_reach_m, far: (0.0, 0.0), dirs };
+        let mut model =
+            IrModel { params, max_range_m, reach_m, body_reach_m, far: IrResponse::default(), dirs };
         model.far = model.response(f64::INFINITY);
         model
     }
@@ -53,8 +63,8 @@ impl IrModel {
         self.max_range_m
     }
 
-    /// Mean raw value and noise sigma (raw units) at distance `d` m from the sensor.
-    pub fn response(&self, d: f64) -> (f64, f64) {
+    /// The response at distance `d` m from the sensor.
+    pub fn response(&self, d: f64) -> IrResponse {
         let t = &self.params.table;
         let (raw, frac) = if d <= t[0].0 {
             (t[0].1, t[0].2)
@@ -67,7 +77,7 @@ impl IrModel {
             let u = (d - a.0) / (b.0 - a.0);
             (a.1 + u * (b.1 - a.1), a.2 + u * (b.2 - a.2))
         };
-        (raw, frac * raw)
+        IrResponse { mean: raw, sigma: frac * raw }
     }
 
     /// Distance from sensor `k` of a robot at `pose` to the nearest obstacle within
@@ -103,7 +113,7 @@ impl IrModel {
                 }
             }
         }
-        for &(c, r) in &near.discs {
+        for &Disc { centre: c, radius: r } in &near.discs {
             if (c - o).norm() - r > reach * kb {
                 continue;
             }
@@ -134,10 +144,11 @@ impl IrModel {
         let empty = scratch.segments.is_empty() && scratch.discs.is_empty();
         let mut out = [0u16; 8];
         for (k, o) in out.iter_mut().enumerate() {
-            let (mean, sigma) = match if empty { None } else { self.distance_in(k, pose, scratch) } {
-                Some(d) => self.response(d),
-                None => self.far,
-            };
+            let IrResponse { mean, sigma } =
+                match if empty { None } else { self.distance_in(k, pose, scratch) } {
+                    Some(d) => self.response(d),
+                    None => self.far,
+                };
             let noise: f64 = StandardNormal.sample(rng);
             let v = (mean + noise * sigma * self.params.noise_scale).clamp(0.0, 4095.0);
             // round half up; v >= 0
@@ -151,7 +162,7 @@ impl IrModel {
 #[derive(Debug, Clone, Default)]
 pub struct IrScratch {
     segments: Vec<Segment>,
-    discs: Vec<(Vec2, f64)>,
+    discs: Vec<Disc>,
     sin_cos: (f64, f64),
 }
 
@@ -191,7 +202,7 @@ impl IrScratch {
         bodies.near_discs(c - hb, c + hb, |j, centre, rad, _| {
             let r = body_reach + rad;
             if j as usize != me && (centre - c).norm2() <= r * r {
-                self.discs.push((centre, rad));
+                self.discs.push(Disc { centre, radius: rad });
             }
         });
     }
@@ -207,16 +218,16 @@ mod tests {
     fn response_matches_table_and_interpolates() {
         let m = IrModel::new(IrParams::default());
         for &(d, raw, frac) in &IrParams::default().table {
-            let (r, s) = m.response(d);
+            let IrResponse { mean: r, sigma: s } = m.response(d);
             assert!((r - raw).abs() < 1e-9 && (s - frac * raw).abs() < 1e-9);
         }
-        let (mid, _) = m.response(0.045);
+        let mid = m.response(0.045).mean;
         assert!((mid - 0.5 * (158.03 + 120.0)).abs() < 1e-9);
-        assert_eq!(m.response(1.0).0, 67.19);
-        assert_eq!(m.response(-1.0).0, 4095.0);
+        assert_eq!(m.response(1.0).mean, 67.19);
+        assert_eq!(m.response(-1.0).mean, 4095.0);
         // the paper's threshold of 150 is at about 4.2 cm (epuck.md)
         let d150 = 0.04 + 0.01 * (158.03 - 150.0) / (158.03 - 120.0);
-        assert!((m.response(d150).0 - 150.0).abs() < 1e-9 && (d150 - 0.0421).abs() < 1e-3);
+        assert!((m.response(d150).mean - 150.0).abs() < 1e-9 && (d150 - 0.0421).abs() < 1e-3);
     }
 
     #[test]

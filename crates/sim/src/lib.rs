@@ -17,7 +17,7 @@ pub mod simulation;
 pub mod spec;
 pub mod walls;
 
-pub use geometry::{Pose, Segment, Vec2};
+pub use geometry::{Disc, Pose, Segment, Vec2};
 pub use rab::{Detection, Provenance};
 pub use simulation::{BoxedController, Contact, RobotState, SimError, Simulation};
 pub use spec::{BodyParams, IrParams, RabParams, RangeNoise, RobotSpec, WallSpec, WorldSpec};

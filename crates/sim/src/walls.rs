@@ -5,6 +5,25 @@ use crate::geometry::{Segment, Vec2};
 use crate::grid::{Grid, GridShape};
 use crate::spec::WallSpec;
 
+/// The nearest wall segment a ray hits ([`Walls::ray_cast`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WallHit {
+    /// Distance along the ray, m.
+    pub distance_m: f64,
+    /// Index of the segment in [`Walls::segments`].
+    pub segment: u32,
+}
+
+/// The segments adjoining a segment ([`Walls::neighbours`]), as indices in
+/// [`Walls::segments`]: `None` at an open end.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Adjoining {
+    /// The segment that ends where this one starts (at its point `a`).
+    pub at_a: Option<u32>,
+    /// The segment that starts where this one ends (at its point `b`).
+    pub at_b: Option<u32>,
+}
+
 /// Which wall and which of its segments a segment is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct SegmentId {
@@ -136,17 +155,17 @@ impl Walls {
         self.grid.query(lo, hi, |i| f(i, &self.segments[i as usize]));
     }
 
-    /// Nearest hit of a ray from `o` along unit `dir` within `max_s`: (distance, segment).
-    pub fn ray_cast(&self, o: Vec2, dir: Vec2, max_s: f64) -> Option<(f64, u32)> {
+    /// Nearest hit of a ray from `o` along unit `dir` within `max_s`.
+    pub fn ray_cast(&self, o: Vec2, dir: Vec2, max_s: f64) -> Option<WallHit> {
         let end = o + dir * max_s;
         let lo = Vec2::new(o.x.min(end.x), o.y.min(end.y));
         let hi = Vec2::new(o.x.max(end.x), o.y.max(end.y));
-        let mut best: Option<(f64, u32)> = None;
+        let mut best: Option<WallHit> = None;
         self.near(lo, hi, |i, s| {
             if let Some(t) = s.ray_hit(o, dir, max_s)
-                && best.is_none_or(|(b, _)| t < b)
+                && best.is_none_or(|b| t < b.distance_m)
             {
-                best = Some((t, i));
+                best = Some(WallHit { distance_m: t, segment: i });
             }
         });
         best
@@ -207,8 +226,8 @@ impl Walls {
     }
 
     /// Segments adjoining segment `i` at its start and end.
-    pub fn neighbours(&self, i: u32) -> (Option<u32>, Option<u32>) {
-        (self.prev[i as usize], self.next[i as usize])
+    pub fn neighbours(&self, i: u32) -> Adjoining {
+        Adjoining { at_a: self.prev[i as usize], at_b: self.next[i as usize] }
     }
 }
 
@@ -349,7 +368,7 @@ mod tests {
     #[test]
     fn ray_cast_and_blocking() {
         let w = room();
-        let (d, _) = w.ray_cast(Vec2::new(0.5, 0.5), Vec2::new(1.0, 0.0), 1.0).unwrap();
+        let d = w.ray_cast(Vec2::new(0.5, 0.5), Vec2::new(1.0, 0.0), 1.0).unwrap().distance_m;
         assert!((d - 0.5).abs() < 1e-12);
         assert!(w.ray_cast(Vec2::new(0.5, 0.5), Vec2::new(1.0, 0.0), 0.4).is_none());
         assert!(w.blocks(Vec2::new(0.5, 0.5), Vec2::new(1.5, 0.5), None, None));

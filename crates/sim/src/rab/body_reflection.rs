@@ -6,7 +6,8 @@ use super::neighbourhood::{CLOSE_M, Neighbour};
 use super::range::noisy_range;
 use super::reception::Reception;
 use super::{Detection, Provenance};
-use crate::geometry::Vec2;
+use crate::bodies::SlotBody;
+use crate::geometry::{Disc, Vec2};
 use rand::Rng;
 use wallfollow_control::RobotId;
 
@@ -86,7 +87,7 @@ impl<const PRUNE: bool> Reception<'_, PRUNE> {
                 let range = self.params.range_m;
                 let mut a = self.hood.close_bodies().peekable();
                 for &slot in list {
-                    let (j, c, rad) = self.bodies.slot(slot);
+                    let SlotBody { index: j, disc: Disc { centre: c, radius: rad } } = self.bodies.slot(slot);
                     let j = j as usize;
                     if j == self.me {
                         continue;

@@ -6,6 +6,7 @@ use super::body_reflection::convex_equivalent_path;
 use super::range::own_range;
 use super::reception::Reception;
 use super::{Detection, Provenance};
+use crate::walls::Adjoining;
 use rand::Rng;
 use wallfollow_control::RobotId;
 
@@ -21,7 +22,7 @@ impl<const PRUNE: bool> Reception<'_, PRUNE> {
         let me = self.me;
         let max_d = 0.5 * p.range_m * p.wall_reflectivity;
         walls.returns(r, max_d, |q, d, seg| {
-            let (pa, pb) = walls.neighbours(seg);
+            let Adjoining { at_a: pa, at_b: pb } = walls.neighbours(seg);
             let s = walls.segments()[seg as usize];
             let at_vertex = (q - s.a).norm2() == 0.0 || (q - s.b).norm2() == 0.0;
             let skip_other = if at_vertex { if (q - s.a).norm2() == 0.0 { pa } else { pb } } else { None };

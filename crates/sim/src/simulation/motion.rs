@@ -15,6 +15,17 @@ const CONTACT_BACKOFF_M: f64 = 1e-7;
 /// Largest heading change per collision sub-step, rad (chord sagitta < 0.5% of the turn radius).
 const MAX_SUBSTEP_TURN_RAD: f64 = 0.2;
 
+/// Where a moving disc first touches something ([`WorldView::first_contact`]).
+#[derive(Debug, Clone, Copy)]
+struct Hit {
+    /// Fraction of the move done at the contact, in [0, 1].
+    fraction: f64,
+    /// Outward normal of the surface at the contact (unit).
+    normal: Vec2,
+    /// What it touched.
+    with: Contact,
+}
+
 /// A planned move of one robot in one step.
 #[derive(Debug, Clone, Copy, Default)]
 pub(super) struct Move {
@@ -78,7 +89,7 @@ impl WorldView<'_> {
             };
             match self.first_contact(i, cur, next, rad) {
                 None => cur = next,
-                Some((t, normal, with)) => {
+                Some(Hit { fraction: t, normal, with }) => {
                     let len = (next - cur).norm();
                     let back = if len > 0.0 { CONTACT_BACKOFF_M / len } else { 0.0 };
                     let stop = cur + (next - cur) * (t - back).max(0.0);
@@ -89,7 +100,7 @@ impl WorldView<'_> {
                     let target = stop + slide;
                     match self.first_contact(i, stop, target, rad) {
                         None => cur = target,
-                        Some((t2, _, _)) => {
+                        Some(Hit { fraction: t2, .. }) => {
                             let l2 = slide.norm();
                             let b2 = if l2 > 0.0 { CONTACT_BACKOFF_M / l2 } else { 0.0 };
                             cur = stop + slide * (t2 - b2).max(0.0);
@@ -108,20 +119,19 @@ impl WorldView<'_> {
         }
     }
 
-    /// First contact of robot `i`'s disc moving from `a` to `b`: (fraction, outward
-    /// normal at the contact, what it touched).
-    fn first_contact(&self, i: usize, a: Vec2, b: Vec2, rad: f64) -> Option<(f64, Vec2, Contact)> {
+    /// First contact of robot `i`'s disc moving from `a` to `b`.
+    fn first_contact(&self, i: usize, a: Vec2, b: Vec2, rad: f64) -> Option<Hit> {
         let m = rad + (b - a).norm();
         let lo = Vec2::new(a.x.min(b.x), a.y.min(b.y)) - Vec2::new(m, m);
         let hi = Vec2::new(a.x.max(b.x), a.y.max(b.y)) + Vec2::new(m, m);
-        let mut best: Option<(f64, Vec2, Contact)> = None;
+        let mut best: Option<Hit> = None;
         self.walls.near(lo, hi, |k, s| {
             if let Some(t) = sweep_disc_segment(a, b, rad, s)
-                && best.is_none_or(|bb| t < bb.0)
+                && best.is_none_or(|bb| t < bb.fraction)
             {
                 let p = a + (b - a) * t;
                 let normal = (p - s.closest_point(p).0).normalized();
-                best = Some((t, normal, Contact::Wall(self.walls.id(k))));
+                best = Some(Hit { fraction: t, normal, with: Contact::Wall(self.walls.id(k)) });
             }
         });
         // other robots: the grid holds start-of-step positions; robots move at most
@@ -134,10 +144,14 @@ impl WorldView<'_> {
             }
             let c = self.poses[j].position();
             if let Some(t) = sweep_disc_disc(a, b, rad, c, self.radii[j])
-                && best.is_none_or(|bb| t < bb.0)
+                && best.is_none_or(|bb| t < bb.fraction)
             {
                 let p = a + (b - a) * t;
-                best = Some((t, (p - c).normalized(), Contact::Robot(j as RobotId)));
+                best = Some(Hit {
+                    fraction: t,
+                    normal: (p - c).normalized(),
+                    with: Contact::Robot(j as RobotId),
+                });
             }
         });
         best
