@@ -10,7 +10,7 @@ use crate::metrics::{Metrics, Role};
 use crate::scenario::{ControllerSpec, Scenario};
 use serde_json::{Map, Value, json};
 use std::fs;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use wallfollow_fsio::AtomicFile;
 use wallfollow_plot::{self as plot, PlotRobot, TrajectoryPlot};
@@ -101,10 +101,62 @@ pub fn build(s: &Scenario) -> Result<Simulation, SimError> {
     Simulation::new(&s.world, controllers)
 }
 
+/// Columns of trajectory.csv, one row per robot per control step: time (s), robot
+/// name, pose (m, m, rad), the controller's mode, wheel speeds (rad/s), clearance to
+/// the nearest wall or body (m), contacts so far, the largest raw IR reading, and the
+/// sender and provenance of the R&B detection the controller steered on (empty if
+/// none).
+pub const TRAJECTORY_COLUMNS: [&str; 13] = [
+    "t",
+    "robot",
+    "x",
+    "y",
+    "theta",
+    "mode",
+    "left_rad_s",
+    "right_rad_s",
+    "clearance_m",
+    "contacts",
+    "ir_max",
+    "steered_sender",
+    "steered_provenance",
+];
+
+/// Columns of detections.csv, one row per R&B detection: time (s), receiving robot,
+/// index of the detection in that step, sender, measured bearing (rad) and range
+/// (m), true provenance (`direct`, `wall`, `corner`, `body`), the reflecting surface
+/// (`wall<i>.segment<j>` or a robot's name), true bearing (rad) and path length (m)
+/// of the signal, and whether the controller steered on it (0/1).
+pub const DETECTIONS_COLUMNS: [&str; 11] = [
+    "t",
+    "robot",
+    "index",
+    "sender",
+    "bearing_rad",
+    "range_m",
+    "provenance",
+    "surface",
+    "true_bearing_rad",
+    "path_m",
+    "steered",
+];
+
+/// A CSV writer of the logs: the `csv` crate with `\n` line ends, fields quoted
+/// only when they must be (a name holding a comma, a quote or a line break), so
+/// names round-trip whatever they hold.
+fn log_writer(path: &Path) -> Result<csv::Writer<AtomicFile>, RunError> {
+    let file = AtomicFile::create(path).map_err(io_err(path))?;
+    Ok(csv::WriterBuilder::new().terminator(csv::Terminator::Any(b'\n')).from_writer(file))
+}
+
+fn csv_err(path: &Path) -> impl FnOnce(csv::Error) -> RunError + '_ {
+    move |e| RunError::Io { path: path.to_path_buf(), source: e.into() }
+}
+
 /// The logs streamed during a run.
 struct Logs {
-    traj: BufWriter<AtomicFile>,
-    det: BufWriter<AtomicFile>,
+    traj: csv::Writer<AtomicFile>,
+    det: csv::Writer<AtomicFile>,
     traj_path: PathBuf,
     det_path: PathBuf,
 }
@@ -113,22 +165,15 @@ impl Logs {
     fn create(dir: &Path) -> Result<Self, RunError> {
         let traj_path = dir.join("trajectory.csv");
         let det_path = dir.join("detections.csv");
-        let mut traj = BufWriter::new(AtomicFile::create(&traj_path).map_err(io_err(&traj_path))?);
-        let mut det = BufWriter::new(AtomicFile::create(&det_path).map_err(io_err(&det_path))?);
-        writeln!(
-            traj,
-            "t,robot,x,y,theta,mode,left_rad_s,right_rad_s,clearance_m,contacts,ir_max,steered_sender,steered_provenance"
-        )
-        .map_err(io_err(&traj_path))?;
-        writeln!(
-            det,
-            "t,robot,index,sender,bearing_rad,range_m,provenance,surface,true_bearing_rad,path_m,steered"
-        )
-        .map_err(io_err(&det_path))?;
+        let mut traj = log_writer(&traj_path)?;
+        let mut det = log_writer(&det_path)?;
+        traj.write_record(TRAJECTORY_COLUMNS).map_err(csv_err(&traj_path))?;
+        det.write_record(DETECTIONS_COLUMNS).map_err(csv_err(&det_path))?;
         Ok(Logs { traj, det, traj_path, det_path })
     }
 
     fn write_state(&mut self, sim: &Simulation, names: &[String], t: f64) -> Result<(), RunError> {
+        let t = format!("{t:.3}");
         for (i, st) in sim.states().iter().enumerate() {
             let dets = sim.detections(i);
             let steered = st.decision.steered_to.and_then(|k| dets.get(k));
@@ -140,20 +185,23 @@ impl Logs {
                 None => ("", ""),
             };
             let ir_max = st.ir_raw.iter().copied().max().unwrap_or(0);
-            writeln!(
-                self.traj,
-                "{t:.3},{},{:.6},{:.6},{:.6},{},{:.4},{:.4},{:.6},{},{ir_max},{sender},{prov}",
-                names[i],
-                st.pose.x,
-                st.pose.y,
-                st.pose.theta,
-                st.decision.mode.as_str(),
-                st.wheels.left_rad_s,
-                st.wheels.right_rad_s,
-                st.clearance_m,
-                st.contacts,
-            )
-            .map_err(io_err(&self.traj_path))?;
+            self.traj
+                .write_record([
+                    t.as_str(),
+                    names[i].as_str(),
+                    &format!("{:.6}", st.pose.x),
+                    &format!("{:.6}", st.pose.y),
+                    &format!("{:.6}", st.pose.theta),
+                    st.decision.mode.as_str(),
+                    &format!("{:.4}", st.wheels.left_rad_s),
+                    &format!("{:.4}", st.wheels.right_rad_s),
+                    &format!("{:.6}", st.clearance_m),
+                    &st.contacts.to_string(),
+                    &ir_max.to_string(),
+                    sender,
+                    prov,
+                ])
+                .map_err(csv_err(&self.traj_path))?;
             for (k, d) in dets.iter().enumerate() {
                 let sender = names.get(d.reading.sender as usize).map_or("?", |s| s.as_str());
                 let surface = match d.provenance {
@@ -163,18 +211,21 @@ impl Logs {
                     }
                     Provenance::Body(j) => names.get(j as usize).cloned().unwrap_or_default(),
                 };
-                writeln!(
-                    self.det,
-                    "{t:.3},{},{k},{sender},{:.6},{:.6},{},{surface},{:.6},{:.6},{}",
-                    names[i],
-                    d.reading.bearing_rad,
-                    d.reading.range_m,
-                    provenance_name(&d.provenance),
-                    d.true_bearing_rad,
-                    d.path_m,
-                    u8::from(st.decision.steered_to == Some(k)),
-                )
-                .map_err(io_err(&self.det_path))?;
+                self.det
+                    .write_record([
+                        t.as_str(),
+                        names[i].as_str(),
+                        &k.to_string(),
+                        sender,
+                        &format!("{:.6}", d.reading.bearing_rad),
+                        &format!("{:.6}", d.reading.range_m),
+                        provenance_name(&d.provenance),
+                        &surface,
+                        &format!("{:.6}", d.true_bearing_rad),
+                        &format!("{:.6}", d.path_m),
+                        if st.decision.steered_to == Some(k) { "1" } else { "0" },
+                    ])
+                    .map_err(csv_err(&self.det_path))?;
             }
         }
         Ok(())

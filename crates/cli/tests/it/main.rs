@@ -6,6 +6,7 @@
 mod common;
 
 mod bad_input;
+mod csv_names;
 mod determinism;
 mod help;
 mod outputs;

@@ -44,22 +44,23 @@ fn fig4_run_writes_the_five_outputs() {
     assert!(leader["contacts"].is_u64(), "contacts is a count: {}", leader["contacts"]);
 
     // trajectory.csv: header, one row per step, all rows as wide as the header.
-    let traj = read_string(&out.join("trajectory.csv"));
-    let mut lines = traj.lines();
-    let header: Vec<&str> = lines.next().expect("trajectory.csv is empty").split(',').collect();
+    let mut traj = csv::Reader::from_path(out.join("trajectory.csv")).expect("trajectory.csv");
+    let header: Vec<String> =
+        traj.headers().expect("trajectory.csv header").iter().map(String::from).collect();
     assert_eq!(&header[..5], ["t", "robot", "x", "y", "theta"], "trajectory.csv header");
     let steps = summary["steps"].as_u64().expect("steps");
     assert_eq!(steps, (5.0_f64 / 0.032).round() as u64);
-    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let rows: Vec<csv::StringRecord> =
+        traj.records().collect::<Result<_, _>>().expect("trajectory.csv rows as wide as the header");
     assert_eq!(rows.len() as u64, steps, "one row per step for the one robot");
     let mut last_t = 0.0;
     for r in &rows {
         assert_eq!(r.len(), header.len(), "row {r:?}");
-        assert_eq!(r[1], "leader");
+        assert_eq!(&r[1], "leader");
         let t: f64 = r[0].parse().unwrap();
         assert!(t > last_t, "time must increase: {t} after {last_t}");
         last_t = t;
-        for v in &r[2..5] {
+        for v in r.iter().skip(2).take(3) {
             assert!(v.parse::<f64>().is_ok_and(f64::is_finite), "row {r:?}");
         }
     }

@@ -240,10 +240,12 @@ fn killed_sweep_resumes_to_the_same_results() {
             "round {round}: {} runs in the journal",
             std::fs::read_to_string(&journal).map_or(0, |j| j.lines().count())
         );
-        if let Ok(csv) = std::fs::read_to_string(out.join("results.csv")) {
-            let header_fields = csv.lines().next().unwrap().split(',').count();
-            for line in csv.lines() {
-                assert_eq!(line.split(',').count(), header_fields, "round {round}: torn row {line:?}");
+        if let Ok(mut r) = csv::Reader::from_path(out.join("results.csv")) {
+            // the reader refuses a row narrower or wider than the header
+            let fields = r.headers().unwrap().len();
+            for row in r.records() {
+                let row = row.unwrap_or_else(|e| panic!("round {round}: torn results.csv: {e}"));
+                assert_eq!(row.len(), fields, "round {round}: torn row {row:?}");
             }
         }
     }
