@@ -52,6 +52,7 @@ pub use merge::{MergeReport, merge};
 pub use plot::{PlotRequest, plot};
 pub use spec::{Level, Param, RunPlan, Shard, Spec, replicate_seeds};
 
+use wallfollow_experiment::ErrorKind;
 use wallfollow_experiment::scenario::ScenarioError;
 
 /// Why a sweep, a merge or a plot could not be done. [`SweepError::is_input`] tells
@@ -139,6 +140,12 @@ pub enum SweepError {
 }
 
 impl SweepError {
+    /// Bad input (found before any run started: the spec, the output directory, the
+    /// shards to merge, the columns to plot) or a failure.
+    pub fn kind(&self) -> ErrorKind {
+        if self.is_input() { ErrorKind::Input } else { ErrorKind::Failure }
+    }
+
     /// Whether the error is bad input (exit code 2): found before any run started.
     pub fn is_input(&self) -> bool {
         matches!(

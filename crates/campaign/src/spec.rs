@@ -570,26 +570,10 @@ fn segments_of_path(p: &str) -> Vec<String> {
 }
 
 /// Whether a scenario error means the spec is wrong (a path that does not exist, a
-/// value of the wrong type, an unknown name) rather than a value out of range at one
-/// grid point.
+/// value of the wrong type, an unknown name: anything but a value out of range at
+/// one grid point, [`ScenarioError::is_value_error`]).
 pub(crate) fn is_input_error(e: &ScenarioError) -> bool {
-    match e {
-        ScenarioError::Invalid { message, .. } => {
-            const PREFIXES: [&str; 7] = [
-                "unknown ",
-                "invalid type",
-                "invalid length",
-                "invalid value",
-                "required, but missing",
-                "missing field",
-                "expected exactly",
-            ];
-            PREFIXES.iter().any(|p| message.starts_with(p))
-                || message.contains(", got a ")
-                || message.contains("(not an integer)")
-        }
-        _ => true,
-    }
+    !e.is_value_error()
 }
 
 fn parse_seeds(ctx: &Ctx<'_>, item: &Item, span: Option<Range<usize>>) -> Result<Vec<u64>, SweepError> {

@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use wallfollow_campaign::{self as sweep, SweepError};
+use wallfollow_experiment::ErrorKind;
 use wallfollow_experiment::report::paper::{run_paper_study, write_paper_report};
 use wallfollow_experiment::report::{ReportError, bench, compare, performance as perf};
 use wallfollow_experiment::run::{RunOptions, run_to_dir};
@@ -170,8 +171,9 @@ enum Report {
 
 /// Runs this executable's `bench swarm` for one case (as `case.processes` identical
 /// processes at once) and times the whole processes, until the last one ends.
-fn measure_swarm(case: &perf::SwarmCase) -> Result<perf::SwarmSample, String> {
-    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+fn measure_swarm(case: &perf::SwarmCase) -> Result<perf::SwarmSample, perf::PerfError> {
+    let failed = |e: &dyn std::fmt::Display| perf::PerfError::Measure(e.to_string());
+    let exe = std::env::current_exe().map_err(|e| failed(&e))?;
     let mut cmd = std::process::Command::new(exe);
     cmd.args(["bench", "swarm", "--robots", &case.robots.to_string()]).args([
         "--sim-seconds",
@@ -186,31 +188,38 @@ fn measure_swarm(case: &perf::SwarmCase) -> Result<perf::SwarmSample, String> {
     let start = std::time::Instant::now();
     let children = (0..case.processes.max(1)).map(|_| cmd.spawn()).collect::<Result<Vec<_>, _>>();
     let outs = children
-        .map_err(|e| e.to_string())?
+        .map_err(|e| failed(&e))?
         .into_iter()
         .map(|c| c.wait_with_output())
         .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| failed(&e))?;
     let wall_s = start.elapsed().as_secs_f64();
     let out = &outs[0];
     if let Some(failed) = outs.iter().find(|o| !o.status.success()) {
-        return Err(String::from_utf8_lossy(&failed.stderr).into_owned());
+        return Err(perf::PerfError::Measure(String::from_utf8_lossy(&failed.stderr).into_owned()));
     }
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).map_err(|e| e.to_string())?;
+    let r: bench::SwarmReport = serde_json::from_slice(&out.stdout)
+        .map_err(|e| failed(&format!("the line of `wallfollow bench swarm`: {e}")))?;
     Ok(perf::SwarmSample {
         wall_s,
-        steps: v["steps"].as_u64().unwrap_or(0),
-        peak_rss_bytes: v["peak_rss_bytes"].as_u64().unwrap_or(0),
-        messages_per_robot_step: v["messages_per_robot_step"].as_f64().unwrap_or(0.0),
+        steps: r.steps,
+        peak_rss_bytes: r.peak_rss_bytes,
+        messages_per_robot_step: r.messages_per_robot_step,
     })
 }
 
-/// Input errors exit with 2, everything else with 1.
+/// Input errors exit with 2, everything else with 1: the kind of the first library
+/// error in the chain (an error of the binary's own is a failure).
 fn exit_code(e: &anyhow::Error) -> u8 {
-    let input = e.downcast_ref::<ScenarioError>().is_some()
-        || matches!(e.downcast_ref::<ReportError>(), Some(ReportError::Scenario(_)))
-        || e.downcast_ref::<SweepError>().is_some_and(SweepError::is_input);
-    if input { 2 } else { 1 }
+    let kind = e.chain().find_map(|cause| {
+        cause
+            .downcast_ref::<ScenarioError>()
+            .map(ScenarioError::kind)
+            .or_else(|| cause.downcast_ref::<ReportError>().map(ReportError::kind))
+            .or_else(|| cause.downcast_ref::<SweepError>().map(SweepError::kind))
+            .or_else(|| cause.downcast_ref::<perf::PerfError>().map(perf::PerfError::kind))
+    });
+    if kind == Some(ErrorKind::Input) { 2 } else { 1 }
 }
 
 fn main() -> ExitCode {
@@ -249,8 +258,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             if robots == 0 || !(sim_seconds.is_finite() && sim_seconds > 0.0) {
                 anyhow::bail!("--robots must be >= 1 and --sim-seconds > 0");
             }
-            let v = bench::swarm(robots, sim_seconds, threads, rab)?;
-            println!("{v}");
+            let report = bench::swarm(robots, sim_seconds, threads, rab)?;
+            println!("{}", serde_json::to_string(&report)?);
             Ok(())
         }
         Command::Report { which: Report::Compare { scenarios, seeds, docs } } => {
@@ -274,8 +283,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Report { which: Report::Performance { runs, scenarios, docs } } => {
             let command = format!("wallfollow report performance --runs {runs}");
-            perf::write_performance_report(&docs, &scenarios, &measure_swarm, runs.max(1), &command)
-                .map_err(|e| anyhow::anyhow!(e))?;
+            perf::write_performance_report(&docs, &scenarios, &measure_swarm, runs.max(1), &command)?;
             println!("wrote {}", docs.join("performance.md").display());
             Ok(())
         }

@@ -34,3 +34,14 @@ pub enum ReportError {
         source: std::io::Error,
     },
 }
+
+impl ReportError {
+    /// [`ErrorKind::Input`](crate::ErrorKind::Input) for an invalid scenario, else
+    /// [`ErrorKind::Failure`](crate::ErrorKind::Failure).
+    pub fn kind(&self) -> crate::ErrorKind {
+        match self {
+            ReportError::Scenario(e) => e.kind(),
+            ReportError::Run(_) | ReportError::Io { .. } => crate::ErrorKind::Failure,
+        }
+    }
+}

@@ -42,7 +42,7 @@ use wallfollow_control::{
 };
 use wallfollow_sim::WorldSpec;
 
-pub use error::{Location, ScenarioError};
+pub use error::{Location, Problem, ScenarioError};
 pub use overrides::apply_override;
 
 /// A validated scenario, ready to simulate.
@@ -239,5 +239,6 @@ fn deserialize_error(ctx: &locate::Context<'_>, merged: &str, e: &toml::de::Erro
         path = path.k(field);
         message = "required, but missing".to_owned();
     }
-    ctx.error(&path, message)
+    // the deserialiser only fails on shape: unknown or missing fields, wrong types
+    ctx.shape_error(&path, message)
 }

@@ -3,7 +3,7 @@
 //! controller, through the same simulator path as `wallfollow run` (sensors,
 //! contacts, exact kinematics), with no logging.
 
-use serde_json::{Value, json};
+use serde::{Deserialize, Serialize};
 use std::time::Instant;
 use wallfollow_control::{Braitenberg, BraitenbergParams};
 use wallfollow_sim::{
@@ -94,11 +94,41 @@ pub fn peak_rss_bytes() -> u64 {
         .map_or(0, |kb| kb * 1024)
 }
 
-/// Runs the workload and returns the JSON line's object: robots, steps, wall_s,
-/// rtf, robot_steps_per_s, ns_per_robot_step, peak_rss_bytes, threads, rab, contacts and
-/// messages_per_robot_step (range & bearing detections a robot receives per step, 0
-/// without `rab`).
-pub fn swarm(n: usize, sim_seconds: f64, threads: usize, rab: bool) -> Result<Value, SimError> {
+/// What one swarm benchmark run measured: the JSON line `wallfollow bench swarm`
+/// prints (its keys in this order, alphabetical) and `wallfollow report performance`
+/// reads back.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SwarmReport {
+    /// Contacts summed over the robots (bumps into walls or bodies).
+    pub contacts: u64,
+    /// Range & bearing detections a robot receives per step (0 without `rab`).
+    pub messages_per_robot_step: f64,
+    /// Wall time per robot-step, ns.
+    pub ns_per_robot_step: f64,
+    /// Peak resident memory of the process, bytes (0 where unknown).
+    pub peak_rss_bytes: u64,
+    /// Whether every robot emitted and received range & bearing messages.
+    pub rab: bool,
+    /// Robot-steps simulated per wall-clock second.
+    pub robot_steps_per_s: f64,
+    /// Robots.
+    pub robots: usize,
+    /// Real-time factor: simulated seconds per wall-clock second.
+    pub rtf: f64,
+    /// Simulated time, s (`steps` × 0.1 s).
+    pub sim_seconds: f64,
+    /// Control steps simulated.
+    pub steps: u64,
+    /// Threads for sensing and control.
+    pub threads: usize,
+    /// Wall time of the simulation (world built, all steps), s.
+    pub wall_s: f64,
+}
+
+/// Runs the workload: `n` robots for `sim_seconds` simulated seconds on `threads`
+/// threads, with range & bearing if `rab`.
+pub fn swarm(n: usize, sim_seconds: f64, threads: usize, rab: bool) -> Result<SwarmReport, SimError> {
     let start = Instant::now();
     let spec = world(n, rab, 1);
     let mut sim = Simulation::new(&spec, controllers(n))?;
@@ -116,20 +146,20 @@ pub fn swarm(n: usize, sim_seconds: f64, threads: usize, rab: bool) -> Result<Va
     }
     let wall_s = start.elapsed().as_secs_f64();
     let contacts: u64 = sim.states().iter().map(|s| s.contacts).sum();
-    Ok(json!({
-        "robots": n,
-        "steps": steps,
-        "sim_seconds": steps as f64 * DT_S,
-        "threads": threads,
-        "rab": rab,
-        "wall_s": wall_s,
-        "rtf": steps as f64 * DT_S / wall_s,
-        "robot_steps_per_s": (n as u64 * steps) as f64 / wall_s,
-        "ns_per_robot_step": wall_s * 1e9 / (n as u64 * steps) as f64,
-        "peak_rss_bytes": peak_rss_bytes(),
-        "contacts": contacts,
-        "messages_per_robot_step": received as f64 / (n as u64 * steps) as f64,
-    }))
+    Ok(SwarmReport {
+        robots: n,
+        steps,
+        sim_seconds: steps as f64 * DT_S,
+        threads,
+        rab,
+        wall_s,
+        rtf: steps as f64 * DT_S / wall_s,
+        robot_steps_per_s: (n as u64 * steps) as f64 / wall_s,
+        ns_per_robot_step: wall_s * 1e9 / (n as u64 * steps) as f64,
+        peak_rss_bytes: peak_rss_bytes(),
+        contacts,
+        messages_per_robot_step: received as f64 / (n as u64 * steps) as f64,
+    })
 }
 
 #[cfg(test)]
@@ -150,9 +180,25 @@ mod tests {
 
     #[test]
     fn swarm_runs_and_reports() {
-        let v = swarm(16, 1.0, 1, true).unwrap();
-        assert_eq!(v["robots"], 16);
-        assert_eq!(v["steps"], 10);
-        assert!(v["robot_steps_per_s"].as_f64().unwrap() > 0.0);
+        let r = swarm(16, 1.0, 1, true).unwrap();
+        assert_eq!((r.robots, r.steps, r.threads, r.rab), (16, 10, 1, true));
+        assert!(r.robot_steps_per_s > 0.0 && r.messages_per_robot_step > 0.0);
+    }
+
+    #[test]
+    fn the_json_line_round_trips_with_its_keys_in_order() {
+        let r = swarm(4, 0.2, 1, false).unwrap();
+        let line = serde_json::to_string(&r).unwrap();
+        let keys: Vec<&str> = line.split('"').skip(1).step_by(2).collect();
+        let mut sorted = keys.clone();
+        sorted.sort_unstable();
+        assert_eq!(keys, sorted, "the keys of the line stay alphabetical: {line}");
+        assert_eq!(keys.len(), 12);
+        let back: SwarmReport = serde_json::from_str(&line).unwrap();
+        assert_eq!(back, r);
+        assert!(
+            serde_json::from_str::<SwarmReport>(r#"{"robots": 1}"#).is_err(),
+            "a key missing is an error"
+        );
     }
 }

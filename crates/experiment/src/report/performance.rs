@@ -4,11 +4,46 @@
 //! side by side. Nothing in that file is typed by hand.
 
 use crate::run::{build, step_count};
-use crate::scenario;
+use crate::scenario::{self, ScenarioError};
 use crate::stats::median;
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
+use wallfollow_sim::SimError;
+
+/// Why the performance report could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum PerfError {
+    /// The paper scenario is invalid (or missing).
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// The simulator refused the paper scenario's world.
+    #[error("{0}")]
+    Sim(#[from] SimError),
+    /// A measurement failed: the benchmark process could not be started, failed, or
+    /// printed no result line (what went wrong, as [`Measure`] says it).
+    #[error("{0}")]
+    Measure(String),
+    /// Writing the report failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+}
+
+impl PerfError {
+    /// [`ErrorKind::Input`](crate::ErrorKind::Input) for an invalid scenario, else
+    /// [`ErrorKind::Failure`](crate::ErrorKind::Failure).
+    pub fn kind(&self) -> crate::ErrorKind {
+        match self {
+            PerfError::Scenario(e) => e.kind(),
+            PerfError::Sim(_) | PerfError::Measure(_) | PerfError::Io { .. } => crate::ErrorKind::Failure,
+        }
+    }
+}
 
 /// One swarm configuration to measure.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -43,7 +78,7 @@ pub struct SwarmSample {
 const FLAT_SECONDS: f64 = 30.0;
 
 /// Measures a case once (the CLI runs `wallfollow bench swarm` as a child process).
-pub type Measure<'a> = dyn Fn(&SwarmCase) -> Result<SwarmSample, String> + 'a;
+pub type Measure<'a> = dyn Fn(&SwarmCase) -> Result<SwarmSample, PerfError> + 'a;
 
 /// The peers' figures (benchmark.md, measured on this machine kind, single-threaded):
 /// N, Enki robot-steps/s, ARGoS3 built-in e-puck robot-steps/s.
@@ -51,7 +86,11 @@ pub const PEERS: [(usize, f64, f64); 4] =
     [(1, 214e3, 120e3), (10, 208e3, 204e3), (100, 135e3, 152e3), (1000, 30.8e3, 110e3)];
 
 /// Median of `runs` measurements: (wall s, steps, peak RSS).
-fn measure_median(measure: &Measure<'_>, case: &SwarmCase, runs: usize) -> Result<(f64, u64, u64), String> {
+fn measure_median(
+    measure: &Measure<'_>,
+    case: &SwarmCase,
+    runs: usize,
+) -> Result<(f64, u64, u64), PerfError> {
     let samples = &measure_rounds(measure, std::slice::from_ref(case), runs)?[0];
     let rss = samples.iter().map(|s| s.peak_rss_bytes).max().unwrap_or(0);
     Ok((median_wall(samples), samples.last().map_or(0, |s| s.steps), rss))
@@ -63,7 +102,7 @@ fn measure_rounds(
     measure: &Measure<'_>,
     cases: &[SwarmCase],
     runs: usize,
-) -> Result<Vec<Vec<SwarmSample>>, String> {
+) -> Result<Vec<Vec<SwarmSample>>, PerfError> {
     let mut out = vec![Vec::new(); cases.len()];
     for _ in 0..runs {
         for (case, samples) in cases.iter().zip(out.iter_mut()) {
@@ -87,13 +126,13 @@ fn paired_ratio(a: &[SwarmSample], work_a: f64, b: &[SwarmSample], work_b: f64) 
 
 /// Median wall time of the paper-fig5 simulation (world built, all steps, no logs
 /// or metrics), s, over `runs` runs.
-pub fn paper_simulation_s(scenarios: &Path, runs: usize) -> Result<f64, String> {
-    let s = scenario::load(&scenarios.join("paper-fig5.toml"), &[], None).map_err(|e| e.to_string())?;
+pub fn paper_simulation_s(scenarios: &Path, runs: usize) -> Result<f64, PerfError> {
+    let s = scenario::load(&scenarios.join("paper-fig5.toml"), &[], None)?;
     let steps = step_count(&s);
     let mut v = Vec::new();
     for _ in 0..runs {
         let t = Instant::now();
-        let mut sim = build(&s).map_err(|e| e.to_string())?;
+        let mut sim = build(&s)?;
         for _ in 0..steps {
             sim.step();
         }
@@ -124,7 +163,7 @@ pub fn write_performance_report(
     measure: &Measure<'_>,
     runs: usize,
     command: &str,
-) -> Result<String, String> {
+) -> Result<String, PerfError> {
     // the same reference run at the start and at the end shows how much the machine's
     // speed drifted while the report ran (a shared virtual machine's does)
     let reference = SwarmCase { robots: 1000, sim_seconds: 10.0, threads: 1, rab: false, processes: 1 };
@@ -340,8 +379,9 @@ pub fn write_performance_report(
     );
     md.push_str(PROFILE_NOTES);
     let path = docs.join("performance.md");
-    std::fs::create_dir_all(docs).map_err(|e| format!("{}: {e}", docs.display()))?;
-    wallfollow_fsio::write_atomic(&path, md.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
+    std::fs::create_dir_all(docs).map_err(|source| PerfError::Io { path: docs.to_path_buf(), source })?;
+    wallfollow_fsio::write_atomic(&path, md.as_bytes())
+        .map_err(|source| PerfError::Io { path: path.clone(), source })?;
     Ok(md)
 }
 

@@ -32,6 +32,19 @@ impl fmt::Display for Location {
     }
 }
 
+/// What is wrong with a field ([`ScenarioError::Invalid`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Problem {
+    /// The input does not fit the format, whatever the values: an unknown or missing
+    /// field, a value of the wrong type or length, a name of nothing that exists
+    /// (robot, controller, colour). A sweep whose grid causes it is refused.
+    Shape,
+    /// The value has the right type but is not allowed (out of range, a robot in a
+    /// wall, a duplicate name). A sweep records the runs of such a grid point as
+    /// failed and runs the others.
+    Value,
+}
+
 /// Why a scenario could not be loaded. Each displays as one line that starts with
 /// the file name, e.g.
 /// `scenarios/x.toml:12: robots.follower.track.target: unknown robot "leadr" (robots are: leader, follower)`.
@@ -83,10 +96,24 @@ pub enum ScenarioError {
         field: String,
         /// What is wrong.
         message: String,
+        /// Whether the shape of the input or only a value is wrong.
+        problem: Problem,
     },
 }
 
 impl ScenarioError {
+    /// Always [`ErrorKind::Input`](crate::ErrorKind::Input): a scenario error is bad input.
+    pub fn kind(&self) -> crate::ErrorKind {
+        crate::ErrorKind::Input
+    }
+
+    /// Whether the error is only a value that is not allowed ([`Problem::Value`]),
+    /// the shape of the input being right; false for every other error (I/O,
+    /// syntax, overrides that cannot be applied, [`Problem::Shape`]).
+    pub fn is_value_error(&self) -> bool {
+        matches!(self, ScenarioError::Invalid { problem: Problem::Value, .. })
+    }
+
     /// The 1-based line of the scenario file the error points at, if any.
     pub fn line(&self) -> Option<usize> {
         match self {

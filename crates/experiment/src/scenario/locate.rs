@@ -12,7 +12,7 @@ use std::ops::Range;
 
 use toml_edit::{Item, Table, TableLike, Value};
 
-use super::error::{Location, ScenarioError};
+use super::error::{Location, Problem, ScenarioError};
 
 /// One step of a field path.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -317,13 +317,25 @@ impl<'a> Context<'a> {
         }
     }
 
-    /// The error for a bad value at `path`.
+    /// The error for a value at `path` that has the right type but is not allowed
+    /// ([`Problem::Value`]).
     pub(crate) fn error(&self, path: &FieldPath, message: impl Into<String>) -> ScenarioError {
+        self.invalid(path, message.into(), Problem::Value)
+    }
+
+    /// The error for input at `path` that does not fit the format: unknown or
+    /// missing, of the wrong type, naming nothing that exists ([`Problem::Shape`]).
+    pub(crate) fn shape_error(&self, path: &FieldPath, message: impl Into<String>) -> ScenarioError {
+        self.invalid(path, message.into(), Problem::Shape)
+    }
+
+    fn invalid(&self, path: &FieldPath, message: String, problem: Problem) -> ScenarioError {
         ScenarioError::Invalid {
             origin: self.origin.to_owned(),
             location: self.location(path),
             field: self.field_name(path),
-            message: message.into(),
+            message,
+            problem,
         }
     }
 }

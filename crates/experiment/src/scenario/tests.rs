@@ -1086,3 +1086,29 @@ fn bad_rab_enums_and_counts() {
         &["--set media.rab.enabled=yes", "invalid type: string \"yes\", expected a boolean"],
     );
 }
+
+#[test]
+fn errors_say_whether_the_shape_or_a_value_is_wrong() {
+    let shape = |sets: &[&str]| {
+        let e = err(BASE, sets);
+        assert!(matches!(e, ScenarioError::Invalid { problem: Problem::Shape, .. }), "{sets:?}: {e}");
+        assert!(!e.is_value_error());
+    };
+    let value = |sets: &[&str]| {
+        let e = err(BASE, sets);
+        assert!(e.is_value_error(), "{sets:?}: {e}");
+    };
+    shape(&["robots.leader.wall_follow.distance_m=\"far\""]); // wrong type
+    shape(&["robots.leader.wall_follow.distanse_m=0.05"]); // unknown field
+    shape(&["robots.leader.wall_follow.side=\"up\""]); // unknown name
+    shape(&["robots.follower.track.target=\"nobody\""]); // unknown robot
+    shape(&["robots.leader.color=\"mauve\""]); // unknown colour
+    shape(&["experiment.seed=1.5"]); // not an integer
+    value(&["robots.leader.wall_follow.distance_m=-0.05"]); // out of range
+    value(&["experiment.duration_s=0"]);
+    value(&["robots.follower.track.target=\"follower\""]); // follows itself
+    for e in [err(BASE, &["experiment.duration_s=0"]), err("not = [toml", &[])] {
+        assert_eq!(e.kind(), crate::ErrorKind::Input, "{e}");
+    }
+    assert!(!err("not = [toml", &[]).is_value_error(), "a syntax error is not a value error");
+}

@@ -91,8 +91,10 @@ fn integer(
     match v {
         toml::Value::Integer(i) if (min..=max).contains(i) => Ok(*i),
         toml::Value::Integer(i) => Err(ctx.error(path, format!("must be {what}, got {i}"))),
-        toml::Value::Float(f) => Err(ctx.error(path, format!("must be {what}, got {f} (not an integer)"))),
-        other => Err(ctx.error(path, format!("must be {what}, got a {}", other.type_str()))),
+        toml::Value::Float(f) => {
+            Err(ctx.shape_error(path, format!("must be {what}, got {f} (not an integer)")))
+        }
+        other => Err(ctx.shape_error(path, format!("must be {what}, got a {}", other.type_str()))),
     }
 }
 
@@ -108,7 +110,10 @@ fn one_of<'n>(
         Some(a) => Ok(a),
         None => {
             let list: Vec<String> = allowed.iter().map(|a| format!("\"{a}\"")).collect();
-            Err(ctx.error(path, format!("unknown {what} \"{name}\" (expected one of: {})", list.join(", "))))
+            Err(ctx.shape_error(
+                path,
+                format!("unknown {what} \"{name}\" (expected one of: {})", list.join(", ")),
+            ))
         }
     }
 }
@@ -124,7 +129,7 @@ fn parse_color(ctx: &Context<'_>, path: &FieldPath, s: &str) -> Result<[u8; 3]> 
         return Ok([byte(0), byte(2), byte(4)]);
     }
     let names: Vec<&str> = COLORS.iter().map(|(n, _)| *n).collect();
-    Err(ctx.error(
+    Err(ctx.shape_error(
         path,
         format!("unknown colour \"{s}\" (expected \"#rrggbb\" or one of: {})", names.join(", ")),
     ))
@@ -408,12 +413,13 @@ fn track(
     let d = TrackParams::default();
     let tp = p.k("target");
     let Some(target_name) = raw.target.as_deref() else {
-        return Err(ctx.error(&tp, "required, but missing: the name of the robot to follow"));
+        return Err(ctx.shape_error(&tp, "required, but missing: the name of the robot to follow"));
     };
     let Some(target) = names.iter().position(|n| *n == target_name) else {
-        return Err(
-            ctx.error(&tp, format!("unknown robot \"{target_name}\" (robots are: {})", names.join(", ")))
-        );
+        return Err(ctx.shape_error(
+            &tp,
+            format!("unknown robot \"{target_name}\" (robots are: {})", names.join(", ")),
+        ));
     };
     if Some(target) == robot_index(robot) {
         return Err(ctx.error(&tp, format!("robot \"{target_name}\" cannot follow itself")));
