@@ -1,16 +1,21 @@
 //! Differential-drive kinematics, paper eq. (1)-(3), integrated exactly over a step.
+//!
+//! The arithmetic is the controllers' own ([`wallfollow_control::kinematics`], over
+//! libm): a follower's odometry and the simulated motion are one function, and the
+//! motion does not depend on the platform's libm.
 
 use crate::geometry::Pose;
 use crate::spec::BodyParams;
+use wallfollow_control::kinematics::{self as ck, BodySpeeds};
 
 /// Eq. (2)-(3): body speeds from wheel angular speeds.
 /// Returns `(v, omega)`: forward speed m/s and turn rate rad/s (CCW positive), with
-/// `v_R = R_w omega_R`, `v_L = R_w omega_L`, `v = (v_R + v_L) / 2`, `omega = (v_R - v_L) / l`.
+/// `v = R_w (omega_R + omega_L) / 2`, `omega = R_w (omega_R - omega_L) / l`
+/// ([`ck::body_speeds`]).
 #[inline]
 pub fn body_speeds(body: &BodyParams, left_rad_s: f64, right_rad_s: f64) -> (f64, f64) {
-    let vr = body.wheel_radius_m * right_rad_s;
-    let vl = body.wheel_radius_m * left_rad_s;
-    (0.5 * (vr + vl), (vr - vl) / body.axle_m)
+    let s = ck::body_speeds(body.wheel_radius_m, body.axle_m, left_rad_s, right_rad_s);
+    (s.v_m_s, s.omega_rad_s)
 }
 
 /// Applies the robot's wheel limit, then its motor efficiency (paper section 3: real
@@ -25,27 +30,27 @@ pub fn actual_wheels(body: &BodyParams, gain: [f64; 2], left_rad_s: f64, right_r
 
 /// Eq. (1) integrated exactly for constant `v`, `omega` over `dt` (s): the robot runs
 /// an arc of radius `v / omega` (a straight line when `omega = 0`), so the result
-/// does not depend on how a duration is split into steps.
+/// does not depend on how a duration is split into steps ([`ck::integrate`]).
 #[inline]
 pub fn integrate(pose: Pose, v: f64, omega: f64, dt: f64) -> Pose {
-    integrate_from(pose, pose.theta.sin_cos(), v, omega, dt)
+    from_ck(ck::integrate(to_ck(pose), BodySpeeds { v_m_s: v, omega_rad_s: omega }, dt))
 }
 
 /// [`integrate`] given `(sin, cos)` of the start heading (computed once per step
 /// and shared with the sensors).
 #[inline]
-pub fn integrate_from(pose: Pose, (sin0, cos0): (f64, f64), v: f64, omega: f64, dt: f64) -> Pose {
-    let th1 = pose.theta + omega * dt;
-    let (x, y) = if (omega * dt).abs() < 1e-9 {
-        // second-order expansion, exact to rounding for tiny turns
-        let th_mid = pose.theta + 0.5 * omega * dt;
-        (pose.x + v * dt * th_mid.cos(), pose.y + v * dt * th_mid.sin())
-    } else {
-        let k = v / omega;
-        let (sin1, cos1) = th1.sin_cos();
-        (pose.x + k * (sin1 - sin0), pose.y - k * (cos1 - cos0))
-    };
-    Pose { x, y, theta: wrap(th1) }
+pub fn integrate_from(pose: Pose, sin_cos: (f64, f64), v: f64, omega: f64, dt: f64) -> Pose {
+    from_ck(ck::integrate_from(to_ck(pose), sin_cos, BodySpeeds { v_m_s: v, omega_rad_s: omega }, dt))
+}
+
+#[inline]
+fn to_ck(p: Pose) -> ck::Pose {
+    ck::Pose { x: p.x, y: p.y, theta: p.theta }
+}
+
+#[inline]
+fn from_ck(p: ck::Pose) -> Pose {
+    Pose { x: p.x, y: p.y, theta: p.theta }
 }
 
 /// Wraps an angle to (-pi, pi].
