@@ -341,7 +341,7 @@ fn execute(
         result
     }));
     let (status, error, metrics) = match outcome {
-        Ok(Ok(result)) => (Status::Ok, None, journal::metrics_of(&result.summary)),
+        Ok(Ok(result)) => (Status::Ok, None, journal::metrics_of(&result.summary.to_value())),
         Ok(Err(e)) => (Status::Failed, Some(e), Default::default()),
         Err(payload) => {
             let msg = payload

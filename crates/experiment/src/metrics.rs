@@ -7,7 +7,8 @@
 mod contour;
 
 pub use contour::{Contour, contours};
-use serde_json::{Map, Value, json};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use wallfollow_control::Mode;
 use wallfollow_sim::{Segment, Simulation, Vec2, WallSpec, WorldSpec};
 
@@ -28,6 +29,323 @@ pub enum Role {
     },
     /// Only the common metrics (contacts, clearance).
     Other,
+}
+
+/// One metric of a robot in summary.json: written once here, beside its
+/// computation, and read by the reports for their labels and units
+/// (docs/model.md#metrics holds the full definitions).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MetricDef {
+    /// Key in summary.json (and in results.csv after the robot's name), SI unit last.
+    pub key: &'static str,
+    /// Short label for tables.
+    pub label: &'static str,
+    /// Unit shown in tables ("" for counts and ratios).
+    pub unit: &'static str,
+    /// Factor from the stored SI value to the shown unit.
+    pub scale: f64,
+    /// Which robots have it.
+    pub robots: &'static str,
+    /// What it measures, in one sentence.
+    pub definition: &'static str,
+}
+
+/// Every per-robot metric of summary.json except `controller` (a name, not a
+/// measurement), in summary.json's order.
+pub const METRICS: &[MetricDef] = &[
+    MetricDef {
+        key: "avoidance_fraction",
+        label: "avoidance",
+        unit: "%",
+        scale: 100.0,
+        robots: "followers",
+        definition: "Fraction of all steps spent in `Mode::Avoiding`.",
+    },
+    MetricDef {
+        key: "concave_path_deviation_max_m",
+        label: "path deviation max, concave corners",
+        unit: "mm",
+        scale: 1000.0,
+        robots: "followers",
+        definition: "Largest path deviation within a corner zone whose vertex is concave as seen from the follower.",
+    },
+    MetricDef {
+        key: "contacts",
+        label: "contacts",
+        unit: "",
+        scale: 1.0,
+        robots: "every robot",
+        definition: "Contact events over the run (a blocked move).",
+    },
+    MetricDef {
+        key: "convex_avoidance_fraction",
+        label: "avoidance near convex corners",
+        unit: "%",
+        scale: 100.0,
+        robots: "followers",
+        definition: "Fraction of the steps in convex-corner zones spent avoiding (0 without such steps).",
+    },
+    MetricDef {
+        key: "convex_path_deviation_max_m",
+        label: "path deviation max, convex corners",
+        unit: "mm",
+        scale: 1000.0,
+        robots: "followers",
+        definition: "Largest path deviation within a corner zone whose vertex is convex as seen from the follower.",
+    },
+    MetricDef {
+        key: "laps",
+        label: "laps",
+        unit: "",
+        scale: 1.0,
+        robots: "wall followers and followers",
+        definition: "Net progress round the contour nearest the start (a face boundary of the walls' arrangement) over its length.",
+    },
+    MetricDef {
+        key: "min_clearance_m",
+        label: "min clearance",
+        unit: "mm",
+        scale: 1000.0,
+        robots: "every robot",
+        definition: "Smallest rim clearance to walls or other bodies over the run.",
+    },
+    MetricDef {
+        key: "mirror_lock_fraction",
+        label: "mirror lock",
+        unit: "%",
+        scale: 100.0,
+        robots: "followers",
+        definition: "Fraction of all steps in which the detection steered toward was a reflected copy.",
+    },
+    MetricDef {
+        key: "path_deviation_max_m",
+        label: "path deviation max",
+        unit: "mm",
+        scale: 1000.0,
+        robots: "followers",
+        definition: "Largest distance from the follower's centre to its target's trail (last metre).",
+    },
+    MetricDef {
+        key: "path_deviation_rms_m",
+        label: "path deviation RMS",
+        unit: "mm",
+        scale: 1000.0,
+        robots: "followers",
+        definition: "RMS distance from the follower's centre to its target's trail (last metre).",
+    },
+    MetricDef {
+        key: "spacing_error_rms_m",
+        label: "spacing error RMS",
+        unit: "mm",
+        scale: 1000.0,
+        robots: "followers",
+        definition: "RMS of the centre-to-centre distance to the target minus `D`.",
+    },
+    MetricDef {
+        key: "straight_avoidance_fraction",
+        label: "avoidance on straights",
+        unit: "%",
+        scale: 100.0,
+        robots: "followers",
+        definition: "Fraction of the steps on straight stretches spent avoiding (0 without such steps).",
+    },
+    MetricDef {
+        key: "straight_path_deviation_max_m",
+        label: "path deviation max, straights",
+        unit: "mm",
+        scale: 1000.0,
+        robots: "followers",
+        definition: "Largest path deviation on straight stretches (outside every corner zone).",
+    },
+    MetricDef {
+        key: "straight_path_deviation_rms_m",
+        label: "path deviation RMS, straights",
+        unit: "mm",
+        scale: 1000.0,
+        robots: "followers",
+        definition: "RMS path deviation on straight stretches (outside every corner zone).",
+    },
+    MetricDef {
+        key: "straight_wall_distance_error_max_m",
+        label: "wall distance error max, straights",
+        unit: "mm",
+        scale: 1000.0,
+        robots: "wall followers",
+        definition: "Largest wall distance error more than `R + 3b` from every corner vertex.",
+    },
+    MetricDef {
+        key: "straight_wall_distance_error_rms_m",
+        label: "wall distance error RMS, straights",
+        unit: "mm",
+        scale: 1000.0,
+        robots: "wall followers",
+        definition: "RMS wall distance error more than `R + 3b` from every corner vertex.",
+    },
+    MetricDef {
+        key: "target_lost_fraction",
+        label: "target lost",
+        unit: "%",
+        scale: 100.0,
+        robots: "followers",
+        definition: "Fraction of all steps spent in `Mode::TargetLost`.",
+    },
+    MetricDef {
+        key: "turn_reversals_per_m",
+        label: "turn reversals",
+        unit: "/m",
+        scale: 1.0,
+        robots: "followers",
+        definition: "Sign changes of the turn rate over 0.25 s windows (dead band 0.1 rad/s), per metre travelled.",
+    },
+    MetricDef {
+        key: "wall_distance_error_max_m",
+        label: "wall distance error max",
+        unit: "mm",
+        scale: 1000.0,
+        robots: "wall followers",
+        definition: "Largest `|e|`, `e` = rim clearance to the walls minus `R`.",
+    },
+    MetricDef {
+        key: "wall_distance_error_rms_m",
+        label: "wall distance error RMS",
+        unit: "mm",
+        scale: 1000.0,
+        robots: "wall followers",
+        definition: "RMS of `e` = rim clearance to the walls minus `R`.",
+    },
+    MetricDef {
+        key: "zigzag_rms_m",
+        label: "zigzag RMS",
+        unit: "mm",
+        scale: 1000.0,
+        robots: "wall followers and followers",
+        definition: "RMS of the signed lateral deviation on straights, band-limited to wavelengths of a few cm to 40 cm of travel ([`zigzag_rms`]): a follower's to its target's trail, a wall follower's own wall distance error.",
+    },
+];
+
+/// The definition of metric `key`.
+///
+/// # Panics
+/// If `key` is not in [`METRICS`] (a programming error: the reports name metrics
+/// by constant keys, and a unit test checks them).
+pub fn metric(key: &str) -> &'static MetricDef {
+    METRICS.iter().find(|m| m.key == key).unwrap_or_else(|| panic!("no metric {key:?}"))
+}
+
+/// A robot's metrics, summary.json's `robots.<name>` object. Which fields a robot
+/// has depends on how it is measured ([`Role`]); absent ones are left out of the
+/// file. Fields are in alphabetical order, summary.json's key order.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct RobotMetrics {
+    /// Fraction of all steps spent in `Mode::Avoiding`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub avoidance_fraction: Option<f64>,
+    /// Largest path deviation within a corner zone whose vertex is concave as seen from the follower.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub concave_path_deviation_max_m: Option<f64>,
+    /// Contact events over the run (a blocked move).
+    pub contacts: u64,
+    /// The controller's kind (`wall_follow`, `track`, ...).
+    pub controller: String,
+    /// Fraction of the steps in convex-corner zones spent avoiding (0 without such steps).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub convex_avoidance_fraction: Option<f64>,
+    /// Largest path deviation within a corner zone whose vertex is convex as seen from the follower.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub convex_path_deviation_max_m: Option<f64>,
+    /// Net progress round the contour nearest the start (a face boundary of the walls' arrangement) over its length.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub laps: Option<f64>,
+    /// Smallest rim clearance to walls or other bodies over the run.
+    pub min_clearance_m: f64,
+    /// Fraction of all steps in which the detection steered toward was a reflected copy.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mirror_lock_fraction: Option<f64>,
+    /// Largest distance from the follower's centre to its target's trail (last metre).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub path_deviation_max_m: Option<f64>,
+    /// RMS distance from the follower's centre to its target's trail (last metre).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub path_deviation_rms_m: Option<f64>,
+    /// RMS of the centre-to-centre distance to the target minus `D`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spacing_error_rms_m: Option<f64>,
+    /// Fraction of the steps on straight stretches spent avoiding (0 without such steps).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub straight_avoidance_fraction: Option<f64>,
+    /// Largest path deviation on straight stretches (outside every corner zone).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub straight_path_deviation_max_m: Option<f64>,
+    /// RMS path deviation on straight stretches (outside every corner zone).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub straight_path_deviation_rms_m: Option<f64>,
+    /// Largest wall distance error more than `R + 3b` from every corner vertex.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub straight_wall_distance_error_max_m: Option<f64>,
+    /// RMS wall distance error more than `R + 3b` from every corner vertex.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub straight_wall_distance_error_rms_m: Option<f64>,
+    /// Fraction of all steps spent in `Mode::TargetLost`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_lost_fraction: Option<f64>,
+    /// Sign changes of the turn rate over 0.25 s windows (dead band 0.1 rad/s), per metre travelled.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub turn_reversals_per_m: Option<f64>,
+    /// Largest `|e|`, `e` = rim clearance to the walls minus `R`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wall_distance_error_max_m: Option<f64>,
+    /// RMS of `e` = rim clearance to the walls minus `R`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wall_distance_error_rms_m: Option<f64>,
+    /// RMS of the signed lateral deviation on straights, band-limited to wavelengths of a few cm to 40 cm of travel ([`zigzag_rms`]): a follower's to its target's trail, a wall follower's own wall distance error.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zigzag_rms_m: Option<f64>,
+}
+
+impl RobotMetrics {
+    /// The value of metric `key` ([`METRICS`]), if this robot has it.
+    pub fn value(&self, key: &str) -> Option<f64> {
+        match key {
+            "avoidance_fraction" => self.avoidance_fraction,
+            "concave_path_deviation_max_m" => self.concave_path_deviation_max_m,
+            "contacts" => Some(self.contacts as f64),
+            "convex_avoidance_fraction" => self.convex_avoidance_fraction,
+            "convex_path_deviation_max_m" => self.convex_path_deviation_max_m,
+            "laps" => self.laps,
+            "min_clearance_m" => Some(self.min_clearance_m),
+            "mirror_lock_fraction" => self.mirror_lock_fraction,
+            "path_deviation_max_m" => self.path_deviation_max_m,
+            "path_deviation_rms_m" => self.path_deviation_rms_m,
+            "spacing_error_rms_m" => self.spacing_error_rms_m,
+            "straight_avoidance_fraction" => self.straight_avoidance_fraction,
+            "straight_path_deviation_max_m" => self.straight_path_deviation_max_m,
+            "straight_path_deviation_rms_m" => self.straight_path_deviation_rms_m,
+            "straight_wall_distance_error_max_m" => self.straight_wall_distance_error_max_m,
+            "straight_wall_distance_error_rms_m" => self.straight_wall_distance_error_rms_m,
+            "target_lost_fraction" => self.target_lost_fraction,
+            "turn_reversals_per_m" => self.turn_reversals_per_m,
+            "wall_distance_error_max_m" => self.wall_distance_error_max_m,
+            "wall_distance_error_rms_m" => self.wall_distance_error_rms_m,
+            "zigzag_rms_m" => self.zigzag_rms_m,
+            _ => None,
+        }
+    }
+}
+
+/// String stability of a convoy, summary.json's `convoy` object
+/// ([`Metrics::convoy`], docs/model.md#convoys-and-string-stability).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ConvoyMetrics {
+    /// Followers in the run.
+    pub followers: u64,
+    /// Per follower of a follower, `gamma_i` of path deviation (`None`: infinite).
+    pub path_deviation_gains: BTreeMap<String, Option<f64>>,
+    /// Per follower of a follower, `gamma_i` of spacing (`None`: infinite).
+    pub spacing_gains: BTreeMap<String, Option<f64>>,
+    /// Largest `gamma_i` of path deviation (`None`: infinite).
+    pub string_gain_path_deviation: Option<f64>,
+    /// Largest `gamma_i` of spacing (`None`: infinite).
+    pub string_gain_spacing: Option<f64>,
 }
 
 /// A corner of the arena: a polyline vertex where the wall turns by more than 5
@@ -447,9 +765,9 @@ impl Metrics {
 
     /// String stability of a convoy (modeling.md): for each follower whose target is
     /// itself a follower, `gamma_i = ||e_i||_2 / ||e_{i-1}||_2` over arc length, for
-    /// path deviation and for spacing; the object holds the largest of each and the
-    /// per-follower gains. `None` when no follower follows a follower.
-    pub fn convoy(&self, sim: &Simulation) -> Option<Value> {
+    /// path deviation and for spacing: the largest of each and the per-follower gains.
+    /// `None` when no follower follows a follower.
+    pub fn convoy(&self, sim: &Simulation) -> Option<ConvoyMetrics> {
         let mut g_dev: Vec<(String, f64)> = Vec::new();
         let mut g_spc: Vec<(String, f64)> = Vec::new();
         for (i, acc) in self.robots.iter().enumerate() {
@@ -463,66 +781,66 @@ impl Metrics {
         if g_dev.is_empty() {
             return None;
         }
-        let max = |v: &[(String, f64)]| v.iter().map(|x| x.1).fold(f64::NEG_INFINITY, f64::max);
-        let per = |v: &[(String, f64)]| Value::Object(v.iter().map(|(n, g)| (n.clone(), json!(g))).collect());
-        let followers = self.robots.iter().filter(|r| r.follow.is_some()).count();
-        Some(json!({
-            "followers": followers,
-            "string_gain_path_deviation": max(&g_dev),
-            "string_gain_spacing": max(&g_spc),
-            "path_deviation_gains": per(&g_dev),
-            "spacing_gains": per(&g_spc),
-        }))
+        let max = |v: &[(String, f64)]| gain(v.iter().map(|x| x.1).fold(f64::NEG_INFINITY, f64::max));
+        let per = |v: &[(String, f64)]| v.iter().map(|(n, g)| (n.clone(), gain(*g))).collect();
+        Some(ConvoyMetrics {
+            followers: self.robots.iter().filter(|r| r.follow.is_some()).count() as u64,
+            path_deviation_gains: per(&g_dev),
+            spacing_gains: per(&g_spc),
+            string_gain_path_deviation: max(&g_dev),
+            string_gain_spacing: max(&g_spc),
+        })
     }
 
-    /// The per-robot metrics, by robot name, as JSON objects.
-    pub fn finish(&self, sim: &Simulation) -> Map<String, Value> {
-        let mut out = Map::new();
+    /// The per-robot metrics, by robot name (`controller` left empty: the run fills
+    /// it in).
+    pub fn finish(&self, sim: &Simulation) -> BTreeMap<String, RobotMetrics> {
+        let mut out = BTreeMap::new();
         for (i, acc) in self.robots.iter().enumerate() {
             let st = &sim.states()[i];
-            let mut m = Map::new();
-            m.insert("contacts".into(), json!(st.contacts));
-            m.insert("min_clearance_m".into(), json!(acc.min_clearance.min(st.clearance_m)));
+            let mut m = RobotMetrics {
+                contacts: st.contacts,
+                min_clearance_m: acc.min_clearance.min(st.clearance_m),
+                ..RobotMetrics::default()
+            };
             if let Some(w) = &acc.wall {
-                m.insert("wall_distance_error_rms_m".into(), json!(w.err.rms()));
-                m.insert("wall_distance_error_max_m".into(), json!(w.err.max()));
-                m.insert("straight_wall_distance_error_rms_m".into(), json!(w.straight.rms()));
-                m.insert("straight_wall_distance_error_max_m".into(), json!(w.straight.max()));
-                // its own zigzag, m: a smooth follower's floor (see `straight_series`)
-                m.insert("zigzag_rms_m".into(), json!(zigzag_rms(&w.straight_series)));
+                m.wall_distance_error_rms_m = Some(w.err.rms());
+                m.wall_distance_error_max_m = Some(w.err.max());
+                m.straight_wall_distance_error_rms_m = Some(w.straight.rms());
+                m.straight_wall_distance_error_max_m = Some(w.straight.max());
+                // its own zigzag, m: what a follower driving straight scores
+                m.zigzag_rms_m = Some(zigzag_rms(&w.straight_series));
             }
-            if let Some(lap) = &acc.lap {
-                m.insert("laps".into(), json!(lap.laps()));
-            }
+            m.laps = acc.lap.as_ref().map(LapAcc::laps);
             if let Some(f) = &acc.follow {
                 let steps = f.steps.max(1) as f64;
-                m.insert("spacing_error_rms_m".into(), json!(f.spacing.rms()));
-                m.insert("path_deviation_rms_m".into(), json!(f.deviation.rms()));
-                m.insert("path_deviation_max_m".into(), json!(f.deviation.max()));
-                m.insert("straight_path_deviation_rms_m".into(), json!(f.straight_dev.rms()));
-                m.insert("straight_path_deviation_max_m".into(), json!(f.straight_dev.max()));
-                m.insert("concave_path_deviation_max_m".into(), json!(f.concave_max));
-                m.insert("convex_path_deviation_max_m".into(), json!(f.convex_max));
-                m.insert("zigzag_rms_m".into(), json!(zigzag_rms(&f.straight_series)));
-                let per_m = if f.travelled > 0.0 { f.reversals as f64 / f.travelled } else { 0.0 };
-                m.insert("turn_reversals_per_m".into(), json!(per_m));
-                m.insert("mirror_lock_fraction".into(), json!(f.mirror_steps as f64 / steps));
-                m.insert("avoidance_fraction".into(), json!(f.avoid_steps as f64 / steps));
                 let frac = |a: u64, n: u64| if n == 0 { 0.0 } else { a as f64 / n as f64 };
-                m.insert(
-                    "convex_avoidance_fraction".into(),
-                    json!(frac(f.convex_avoid_steps, f.convex_steps)),
-                );
-                m.insert(
-                    "straight_avoidance_fraction".into(),
-                    json!(frac(f.straight_avoid_steps, f.straight_steps)),
-                );
-                m.insert("target_lost_fraction".into(), json!(f.lost_steps as f64 / steps));
+                m.spacing_error_rms_m = Some(f.spacing.rms());
+                m.path_deviation_rms_m = Some(f.deviation.rms());
+                m.path_deviation_max_m = Some(f.deviation.max());
+                m.straight_path_deviation_rms_m = Some(f.straight_dev.rms());
+                m.straight_path_deviation_max_m = Some(f.straight_dev.max());
+                m.concave_path_deviation_max_m = Some(f.concave_max);
+                m.convex_path_deviation_max_m = Some(f.convex_max);
+                m.zigzag_rms_m = Some(zigzag_rms(&f.straight_series));
+                let per_m = if f.travelled > 0.0 { f.reversals as f64 / f.travelled } else { 0.0 };
+                m.turn_reversals_per_m = Some(per_m);
+                m.mirror_lock_fraction = Some(f.mirror_steps as f64 / steps);
+                m.avoidance_fraction = Some(f.avoid_steps as f64 / steps);
+                m.convex_avoidance_fraction = Some(frac(f.convex_avoid_steps, f.convex_steps));
+                m.straight_avoidance_fraction = Some(frac(f.straight_avoid_steps, f.straight_steps));
+                m.target_lost_fraction = Some(f.lost_steps as f64 / steps);
             }
-            out.insert(sim.robots()[i].name.clone(), Value::Object(m));
+            out.insert(sim.robots()[i].name.clone(), m);
         }
         out
     }
+}
+
+/// A string gain as summary.json holds it: `None` (null) when the follower ahead
+/// never moved and the ratio is infinite.
+fn gain(g: f64) -> Option<f64> {
+    g.is_finite().then_some(g)
 }
 
 /// The segments of a wall (with the closing one of a closed wall).
@@ -741,6 +1059,56 @@ mod tests {
             ("media.rab.loss_probability", "0"),
         ]);
         assert!(quiet < 0.6 * leader, "leader's zigzag {quiet} m noise-free vs {leader} m");
+    }
+
+    #[test]
+    fn every_metric_is_defined_once_and_read_by_its_key() {
+        // a robot with every field: its summary.json keys are METRICS' keys (and
+        // `controller`), in the table's order
+        let full = RobotMetrics {
+            avoidance_fraction: Some(0.0),
+            concave_path_deviation_max_m: Some(1.0),
+            contacts: 2,
+            controller: "track".into(),
+            convex_avoidance_fraction: Some(3.0),
+            convex_path_deviation_max_m: Some(4.0),
+            laps: Some(5.0),
+            min_clearance_m: 6.0,
+            mirror_lock_fraction: Some(7.0),
+            path_deviation_max_m: Some(8.0),
+            path_deviation_rms_m: Some(9.0),
+            spacing_error_rms_m: Some(10.0),
+            straight_avoidance_fraction: Some(11.0),
+            straight_path_deviation_max_m: Some(12.0),
+            straight_path_deviation_rms_m: Some(13.0),
+            straight_wall_distance_error_max_m: Some(14.0),
+            straight_wall_distance_error_rms_m: Some(15.0),
+            target_lost_fraction: Some(16.0),
+            turn_reversals_per_m: Some(17.0),
+            wall_distance_error_max_m: Some(18.0),
+            wall_distance_error_rms_m: Some(19.0),
+            zigzag_rms_m: Some(20.0),
+        };
+        let json = serde_json::to_value(&full).unwrap();
+        let keys: Vec<&str> = json.as_object().unwrap().keys().map(String::as_str).collect();
+        let mut defined: Vec<&str> = METRICS.iter().map(|m| m.key).collect();
+        defined.push("controller");
+        defined.sort_unstable();
+        assert_eq!(keys, defined);
+        let table: Vec<&str> = METRICS.iter().map(|m| m.key).collect();
+        let mut sorted = table.clone();
+        sorted.sort_unstable();
+        assert_eq!(table, sorted, "METRICS in summary.json's order");
+        for m in METRICS {
+            assert_eq!(full.value(m.key), json[m.key].as_f64(), "{}", m.key);
+            assert!(!m.label.is_empty() && !m.definition.is_empty() && m.scale > 0.0, "{}", m.key);
+        }
+        assert_eq!(full.value("controller"), None);
+        // absent fields stay out of the file, and a file reads back as it was written
+        let wall = RobotMetrics { contacts: 1, min_clearance_m: 0.5, laps: Some(2.0), ..Default::default() };
+        let text = serde_json::to_string(&wall).unwrap();
+        assert_eq!(text, r#"{"contacts":1,"controller":"","laps":2.0,"min_clearance_m":0.5}"#);
+        assert_eq!(serde_json::from_str::<RobotMetrics>(&text).unwrap(), wall);
     }
 
     #[test]

@@ -6,9 +6,10 @@
 //! succeeded, so a failed run writes nothing and never destroys the outputs of an
 //! earlier one.
 
-use crate::metrics::{Metrics, Role};
+use crate::metrics::{ConvoyMetrics, Metrics, RobotMetrics, Role};
 use crate::scenario::{ControllerSpec, Scenario};
-use serde_json::{Map, Value, json};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -56,11 +57,48 @@ impl Default for RunOptions {
     }
 }
 
+/// summary.json: the run's identity and every robot's metrics. Fields are in
+/// alphabetical order, the file's key order; robots by name.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// String stability, when a follower follows a follower.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub convoy: Option<ConvoyMetrics>,
+    /// Time step, s.
+    pub dt_s: f64,
+    /// Simulated time, s.
+    pub duration_s: f64,
+    /// Each robot's metrics, by name.
+    pub robots: BTreeMap<String, RobotMetrics>,
+    /// The scenario's name.
+    pub scenario: String,
+    /// The world's seed.
+    pub seed: u64,
+    /// Steps simulated.
+    pub steps: u64,
+}
+
+impl Summary {
+    /// summary.json's text: pretty-printed JSON with a final newline.
+    pub fn to_json(&self) -> String {
+        // numbers (non-finite ones become null), strings and maps with string keys:
+        // serialising cannot fail
+        let mut text = serde_json::to_string_pretty(self).expect("summary.json serialises");
+        text.push('\n');
+        text
+    }
+
+    /// As a JSON value (for tools that walk every number, such as sweeps' results).
+    pub fn to_value(&self) -> serde_json::Value {
+        serde_json::to_value(self).expect("summary.json serialises")
+    }
+}
+
 /// The result of a run.
 #[derive(Debug, Clone)]
 pub struct RunResult {
     /// summary.json's content.
-    pub summary: Value,
+    pub summary: Summary,
     /// Robots' paths (world m), decimated to 1 mm, for plots.
     pub paths: Vec<Vec<[f64; 2]>>,
     /// Robots' final poses (x m, y m, theta rad).
@@ -72,7 +110,7 @@ pub struct RunResult {
 impl RunResult {
     /// A robot's metric, if present.
     pub fn metric(&self, robot: &str, name: &str) -> Option<f64> {
-        self.summary.get("robots")?.get(robot)?.get(name)?.as_f64()
+        self.summary.robots.get(robot)?.value(name)
     }
 }
 
@@ -283,22 +321,21 @@ fn run_inner(s: &Scenario, threads: usize, mut logs: Option<&mut Logs>) -> Resul
     }
     let mut robots = metrics.finish(&sim);
     for r in &s.robots {
-        if let Some(Value::Object(m)) = robots.get_mut(&r.name) {
-            m.insert("controller".into(), json!(r.controller.kind()));
+        if let Some(m) = robots.get_mut(&r.name) {
+            m.controller = r.controller.kind().to_owned();
         }
     }
-    let mut summary = Map::new();
-    summary.insert("scenario".into(), json!(s.name));
-    summary.insert("seed".into(), json!(s.world.seed));
-    summary.insert("duration_s".into(), json!(s.duration_s));
-    summary.insert("dt_s".into(), json!(s.world.dt_s));
-    summary.insert("steps".into(), json!(steps));
-    summary.insert("robots".into(), Value::Object(robots));
-    if let Some(c) = metrics.convoy(&sim) {
-        summary.insert("convoy".into(), c);
-    }
+    let summary = Summary {
+        convoy: metrics.convoy(&sim),
+        dt_s: s.world.dt_s,
+        duration_s: s.duration_s,
+        robots,
+        scenario: s.name.clone(),
+        seed: s.world.seed,
+        steps,
+    };
     let final_poses = sim.states().iter().map(|st| [st.pose.x, st.pose.y, st.pose.theta]).collect();
-    Ok(RunResult { summary: Value::Object(summary), paths, final_poses, steps })
+    Ok(RunResult { summary, paths, final_poses, steps })
 }
 
 /// The trajectory plot of a run.
@@ -355,10 +392,7 @@ pub fn run_to_dir(s: &Scenario, out: &Path, opts: RunOptions) -> Result<RunResul
         outputs.extend(l.finish()?);
     }
     let summary_path = out.join("summary.json");
-    let mut text =
-        serde_json::to_string_pretty(&result.summary).map_err(|e| RunError::Plot(e.to_string()))?;
-    text.push('\n');
-    outputs.push(whole_file(&summary_path, text.as_bytes())?);
+    outputs.push(whole_file(&summary_path, result.summary.to_json().as_bytes())?);
     if opts.plots {
         let (svg, png) = render_trajectory_plots(s, &result)?;
         outputs.push(whole_file(&out.join("trajectory.svg"), svg.as_bytes())?);

@@ -3,6 +3,7 @@
 //! over several seeds, and convoys of growing length (string gains against N), with
 //! the targets of the issue checked. Writes docs/compare.md and its figures.
 
+use crate::metrics::{self, ConvoyMetrics};
 use crate::report::ReportError;
 use crate::run::{RunResult, simulate};
 use crate::scenario::{self, Override, Scenario};
@@ -21,17 +22,24 @@ pub const DESIGNS: [(&str, &str, &str); 4] = [
     ("path + gated", "path", "gated"),
 ];
 
-/// Metrics in the table: key, label, scale, unit.
-const ROWS: [(&str, &str, f64, &str); 8] = [
-    ("zigzag_rms_m", "zigzag RMS", 1e3, "mm"),
-    ("turn_reversals_per_m", "turn reversals", 1.0, "/m"),
-    ("mirror_lock_fraction", "mirror lock", 100.0, "%"),
-    ("concave_path_deviation_max_m", "path deviation max, concave corners", 1e3, "mm"),
-    ("path_deviation_rms_m", "path deviation RMS", 1e3, "mm"),
-    ("spacing_error_rms_m", "spacing error RMS", 1e3, "mm"),
-    ("target_lost_fraction", "target lost", 100.0, "%"),
-    ("contacts", "contacts (largest)", 1.0, ""),
+/// Metrics in the table (labels, units and scales from
+/// [`METRICS`](crate::metrics::METRICS)).
+const ROWS: [&str; 8] = [
+    "zigzag_rms_m",
+    "turn_reversals_per_m",
+    "mirror_lock_fraction",
+    "concave_path_deviation_max_m",
+    "path_deviation_rms_m",
+    "spacing_error_rms_m",
+    "target_lost_fraction",
+    "contacts",
 ];
+
+/// A column or row title: the metric's label and its unit in brackets.
+fn titled(key: &str) -> String {
+    let m = metrics::metric(key);
+    if m.unit.is_empty() { m.label.to_owned() } else { format!("{} ({})", m.label, m.unit) }
+}
 
 /// The row under the follower's zigzag: the leader's own zigzag (`zigzag_rms_m` of
 /// the wall follower, docs/model.md#metrics), mm.
@@ -141,9 +149,7 @@ fn vals(runs: &[RunResult], robot: &str, key: &str) -> Vec<f64> {
 
 /// A metric of every robot (that has it) in every run.
 fn every_robot<'a>(runs: &'a [RunResult], key: &'a str) -> impl Iterator<Item = f64> + 'a {
-    runs.iter()
-        .flat_map(|r| r.summary["robots"].as_object().into_iter().flat_map(|m| m.values()))
-        .filter_map(move |v| v.get(key).and_then(|x| x.as_f64()))
+    runs.iter().flat_map(|r| r.summary.robots.values()).filter_map(move |m| m.value(key))
 }
 
 /// The fewest laps any robot made in any of the runs.
@@ -156,8 +162,9 @@ fn most_contacts(runs: &[RunResult]) -> f64 {
     every_robot(runs, "contacts").fold(0.0, f64::max)
 }
 
-fn convoy_value(r: &RunResult, key: &str) -> f64 {
-    r.summary.get("convoy").and_then(|c| c.get(key)).and_then(|v| v.as_f64()).unwrap_or(f64::NAN)
+/// A convoy string gain of a run (NaN without a convoy or when infinite).
+fn convoy_value(r: &RunResult, gain: fn(&ConvoyMetrics) -> Option<f64>) -> f64 {
+    r.summary.convoy.as_ref().and_then(gain).unwrap_or(f64::NAN)
 }
 
 /// Writes docs/compare.md and docs/figures/compare-*.svg; returns the target checks
@@ -187,9 +194,11 @@ pub fn write_comparison(
         let _ = write!(md, " {label} |");
     }
     let _ = writeln!(md, "\n|---|---|---|---|---|");
-    for (key, label, scale, unit) in ROWS {
-        let _ =
-            write!(md, "| {label}{} |", if unit.is_empty() { String::new() } else { format!(" ({unit})") });
+    for key in ROWS {
+        let scale = metrics::metric(key).scale;
+        // contacts: the largest over seeds and both robots, the rest means
+        let title = if key == "contacts" { format!("{} (largest)", titled(key)) } else { titled(key) };
+        let _ = write!(md, "| {title} |");
         for runs in &c.fig5 {
             let v = vals(runs, "follower", key);
             if key == "contacts" {
@@ -222,11 +231,13 @@ pub fn write_comparison(
     let colors =
         [plot::default_color(0), plot::default_color(2), plot::default_color(3), plot::default_color(1)];
     let labels: Vec<&str> = DESIGNS.iter().map(|d| d.0).collect();
-    for (key, label, scale, unit, file) in [
-        ("zigzag_rms_m", "zigzag RMS", 1e3, "mm", "compare-zigzag"),
-        ("concave_path_deviation_max_m", "path deviation at concave corners", 1e3, "mm", "compare-concave"),
-        ("mirror_lock_fraction", "mirror lock", 100.0, "%", "compare-mirror"),
+    for (key, title, file) in [
+        ("zigzag_rms_m", None, "compare-zigzag"),
+        ("concave_path_deviation_max_m", Some("path deviation at concave corners"), "compare-concave"),
+        ("mirror_lock_fraction", None, "compare-mirror"),
     ] {
+        let def = metrics::metric(key);
+        let (label, scale, unit) = (title.unwrap_or(def.label), def.scale, def.unit);
         let pts: Vec<Vec<(f64, f64, f64, f64)>> = c
             .fig5
             .iter()
@@ -258,8 +269,8 @@ pub fn write_comparison(
     let mut gd = Vec::new();
     let mut gs = Vec::new();
     for (n, runs) in &c.convoys {
-        let d: Vec<f64> = runs.iter().map(|r| convoy_value(r, "string_gain_path_deviation")).collect();
-        let s: Vec<f64> = runs.iter().map(|r| convoy_value(r, "string_gain_spacing")).collect();
+        let d: Vec<f64> = runs.iter().map(|r| convoy_value(r, |c| c.string_gain_path_deviation)).collect();
+        let s: Vec<f64> = runs.iter().map(|r| convoy_value(r, |c| c.string_gain_spacing)).collect();
         let contacts = most_contacts(runs);
         let laps = smallest_laps(runs);
         let g =
@@ -292,20 +303,24 @@ pub fn write_comparison(
     );
     let _ = write!(
         md,
-        "| variant | zigzag RMS (mm) | turn reversals (/m) | path deviation max, concave corners (mm) | path deviation RMS (mm) | {LEADER_ZIGZAG} |\n|---|---|---|---|---|---|\n"
+        "| variant | {} | {} | {} | {} | {LEADER_ZIGZAG} |\n|---|---|---|---|---|---|\n",
+        titled("zigzag_rms_m"),
+        titled("turn_reversals_per_m"),
+        titled("concave_path_deviation_max_m"),
+        titled("path_deviation_rms_m")
     );
     let mut variants: Vec<(&str, &[RunResult])> = vec![("as shipped (default noise)", c.fig5[3].as_slice())];
     variants.extend(LIMITS.iter().map(|l| l.0).zip(c.limits.iter().map(Vec::as_slice)));
     for (label, runs) in variants {
-        let m = |key: &str, scale: f64| mean(&vals(runs, "follower", key)) * scale;
+        let m = |key: &str| mean(&vals(runs, "follower", key)) * metrics::metric(key).scale;
         let _ = writeln!(
             md,
             "| {label} | {:.2} | {:.2} | {:.1} | {:.1} | {:.2} |",
-            m("zigzag_rms_m", 1e3),
-            m("turn_reversals_per_m", 1.0),
-            m("concave_path_deviation_max_m", 1e3),
-            m("path_deviation_rms_m", 1e3),
-            mean(&vals(runs, "leader", "zigzag_rms_m")) * 1e3
+            m("zigzag_rms_m"),
+            m("turn_reversals_per_m"),
+            m("concave_path_deviation_max_m"),
+            m("path_deviation_rms_m"),
+            mean(&vals(runs, "leader", "zigzag_rms_m")) * metrics::metric("zigzag_rms_m").scale
         );
     }
     let _ = writeln!(md);
@@ -364,8 +379,8 @@ pub fn write_comparison(
         (format!("path + gated contacts 0 for every robot and seed: largest {contacts}"), contacts == 0.0),
     ];
     if let Some((n, runs)) = c.convoys.iter().find(|(n, _)| *n == 10) {
-        let d = runs.iter().map(|r| convoy_value(r, "string_gain_path_deviation")).fold(0.0, f64::max);
-        let s = runs.iter().map(|r| convoy_value(r, "string_gain_spacing")).fold(0.0, f64::max);
+        let d = runs.iter().map(|r| convoy_value(r, |c| c.string_gain_path_deviation)).fold(0.0, f64::max);
+        let s = runs.iter().map(|r| convoy_value(r, |c| c.string_gain_spacing)).fold(0.0, f64::max);
         let contacts = most_contacts(runs);
         checks.push((
             format!("convoy-{n}: both string gains <= 1 (largest {d:.2}, {s:.2})"),

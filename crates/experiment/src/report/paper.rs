@@ -4,6 +4,7 @@
 //! hand-typed number.
 
 use super::ReportError;
+use crate::metrics;
 use crate::run::{RunResult, simulate, write_trajectory_plots};
 use crate::scenario::{self, Override, Scenario};
 use crate::stats::{max, mean, min};
@@ -215,21 +216,34 @@ impl PaperStudy {
     }
 }
 
-/// Metrics shown in the report's follower table: (key, label, scale, unit).
-const FOLLOWER_ROWS: [(&str, &str, f64, &str); 12] = [
-    ("contacts", "contacts, largest", 1.0, ""),
-    ("zigzag_rms_m", "zigzag RMS", 1e3, "mm"),
-    ("turn_reversals_per_m", "turn reversals", 1.0, "/m"),
-    ("mirror_lock_fraction", "mirror lock", 100.0, "%"),
-    ("avoidance_fraction", "avoidance", 100.0, "%"),
-    ("convex_avoidance_fraction", "avoidance near convex corners", 100.0, "%"),
-    ("spacing_error_rms_m", "spacing error RMS", 1e3, "mm"),
-    ("path_deviation_rms_m", "path deviation RMS", 1e3, "mm"),
-    ("straight_path_deviation_max_m", "path deviation max, straights", 1e3, "mm"),
-    ("concave_path_deviation_max_m", "path deviation max, concave corners", 1e3, "mm"),
-    ("convex_path_deviation_max_m", "path deviation max, convex corners", 1e3, "mm"),
-    ("min_clearance_m", "min clearance, smallest", 1e3, "mm"),
+/// Metrics shown in the report's follower table (labels, units and scales from
+/// [`METRICS`](crate::metrics::METRICS)).
+const FOLLOWER_ROWS: [&str; 12] = [
+    "contacts",
+    "zigzag_rms_m",
+    "turn_reversals_per_m",
+    "mirror_lock_fraction",
+    "avoidance_fraction",
+    "convex_avoidance_fraction",
+    "spacing_error_rms_m",
+    "path_deviation_rms_m",
+    "straight_path_deviation_max_m",
+    "concave_path_deviation_max_m",
+    "convex_path_deviation_max_m",
+    "min_clearance_m",
 ];
+
+/// A row's label: the metric's label and unit, with how the seeds are reduced when
+/// it is not a mean (`qualifier`, e.g. ", all") .
+fn row_label(key: &str, qualifier: &str) -> String {
+    let m = metrics::metric(key);
+    let reduced = match key {
+        "contacts" => ", largest",
+        "min_clearance_m" => ", smallest",
+        _ => "",
+    };
+    format!("{}{qualifier}{reduced}{}", m.label, unit_suffix(m.unit))
+}
 
 fn cell(v: &[f64], key: &str, scale: f64) -> String {
     match key {
@@ -292,16 +306,17 @@ pub fn write_paper_report(
     let _ =
         writeln!(md, "\n## Fig. 4: one robot following the walls\n\n![paper-fig4](figures/paper-fig4.png)\n");
     let _ = writeln!(md, "| leader | mean ± sd |\n|---|---|");
-    for (key, label, scale, unit) in [
-        ("laps", "laps in 120 s", 1.0, ""),
-        ("contacts", "contacts, largest", 1.0, ""),
-        ("straight_wall_distance_error_rms_m", "wall distance error RMS, straights", 1e3, "mm"),
-        ("wall_distance_error_rms_m", "wall distance error RMS, all", 1e3, "mm"),
-        ("wall_distance_error_max_m", "wall distance error max, all", 1e3, "mm"),
-        ("min_clearance_m", "min clearance, smallest", 1e3, "mm"),
+    for (key, qualifier) in [
+        ("laps", " in 120 s"),
+        ("contacts", ""),
+        ("straight_wall_distance_error_rms_m", ""),
+        ("wall_distance_error_rms_m", ", all"),
+        ("wall_distance_error_max_m", ", all"),
+        ("min_clearance_m", ""),
     ] {
         let v = values(&study.fig4, "leader", key);
-        let _ = writeln!(md, "| {label}{} | {} |", unit_suffix(unit), cell(&v, key, scale));
+        let scale = metrics::metric(key).scale;
+        let _ = writeln!(md, "| {} | {} |", row_label(key, qualifier), cell(&v, key, scale));
     }
     let _ = writeln!(
         md,
@@ -313,8 +328,9 @@ pub fn write_paper_report(
         let _ = write!(md, " {} |", v.label());
     }
     let _ = writeln!(md, "\n|---|---|---|---|");
-    for (key, label, scale, unit) in FOLLOWER_ROWS {
-        let _ = write!(md, "| {label}{} |", unit_suffix(unit));
+    for key in FOLLOWER_ROWS {
+        let scale = metrics::metric(key).scale;
+        let _ = write!(md, "| {} |", row_label(key, ""));
         for v in Variant::ALL {
             let _ = write!(md, " {} |", cell(&values(study.v(v), "follower", key), key, scale));
         }

@@ -14,19 +14,21 @@ fn convoy_of_ten_no_contact_every_robot_laps() {
     for seed in [None, Some(3), Some(5)] {
         let s = scenario::load(&path, &[], seed).expect("convoy-10 loads");
         let r = simulate(&s, 1).expect("runs");
-        let robots = r.summary["robots"].as_object().expect("robots");
+        let robots = &r.summary.robots;
         assert_eq!(robots.len(), 10);
         for (name, m) in robots {
-            assert_eq!(m["contacts"].as_f64(), Some(0.0), "seed {seed:?}: {name} touched something");
-            let laps = m["laps"].as_f64().expect("laps");
+            assert_eq!(m.contacts, 0, "seed {seed:?}: {name} touched something");
+            let laps = m.laps.expect("laps");
             assert!(laps >= 1.5, "seed {seed:?}: {name} made {laps:.2} laps");
         }
     }
     let s = scenario::load(&path, &[], None).expect("convoy-10 loads");
     let r = simulate(&s, 1).expect("runs");
-    let convoy = &r.summary["convoy"];
-    for key in ["string_gain_path_deviation", "string_gain_spacing"] {
-        let g = convoy[key].as_f64().unwrap_or(f64::NAN);
-        assert!(g.is_finite() && g > 0.0, "{key} = {g}");
+    let convoy = r.summary.convoy.as_ref().expect("a convoy of ten has string gains");
+    for (key, g) in [
+        ("string_gain_path_deviation", convoy.string_gain_path_deviation),
+        ("string_gain_spacing", convoy.string_gain_spacing),
+    ] {
+        assert!(g.is_some_and(|g| g.is_finite() && g > 0.0), "{key} = {g:?}");
     }
 }
