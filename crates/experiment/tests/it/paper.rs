@@ -1,5 +1,9 @@
 //! paper-fig4 and paper-fig5 over several seeds: the figures issue #2 asks of the
 //! leader, and the paper's findings (a)-(f) of sections 4.3-4.4.
+//!
+//! Each test states its pass criteria itself, from the runs' metrics, so weakening
+//! a threshold in the report's code does not make it pass; it also checks that the
+//! report ([`PaperStudy::findings`]) says the same.
 
 use std::path::PathBuf;
 use wallfollow_experiment::report::paper::{PaperStudy, Variant, run_paper_study};
@@ -18,9 +22,22 @@ fn study() -> &'static PaperStudy {
     STUDY.get_or_init(|| run_paper_study(&scenarios(), &SEEDS).expect("paper study runs"))
 }
 
+/// The report agrees that finding `id` holds.
 fn finding(id: &str) {
     let f = study().findings().into_iter().find(|f| f.id == id).expect("finding exists");
     assert!(f.holds, "finding ({id}) {}: {}", f.claim, f.evidence);
+}
+
+/// The follower's `metric` per seed in variant `v`.
+fn follower(v: Variant, metric: &str) -> Vec<f64> {
+    let i = Variant::ALL.iter().position(|x| *x == v).expect("a variant");
+    study().fig5[i].iter().map(|r| r.metric("follower", metric).expect(metric)).collect()
+}
+
+/// Mean over seeds of the follower's `metric` in variant `v`.
+fn mean(v: Variant, metric: &str) -> f64 {
+    let x = follower(v, metric);
+    x.iter().sum::<f64>() / x.len() as f64
 }
 
 #[test]
@@ -41,21 +58,48 @@ fn fig4_leader_two_laps_no_contact_small_errors() {
 
 #[test]
 fn a_no_contacts_with_the_paper_controller() {
+    let i = Variant::ALL.iter().position(|x| *x == Variant::Paper).unwrap();
+    for r in &study().fig5[i] {
+        for robot in ["leader", "follower"] {
+            assert_eq!(r.metric(robot, "contacts"), Some(0.0), "{robot}");
+        }
+    }
     finding("a");
 }
 
 #[test]
 fn b_without_filter_the_follower_locks_on_mirrors_and_zigzags() {
+    use Variant::{NoFilter, NoReflections};
+    // "sometimes tracks the real target, and sometimes moves towards walls": locked
+    // on a mirror a good part of the time, and wavier than without reflections
+    let lock = mean(NoFilter, "mirror_lock_fraction");
+    assert!(lock > 0.05, "mirror lock {lock}");
+    let (zn, zo) = (mean(NoFilter, "zigzag_rms_m"), mean(NoReflections, "zigzag_rms_m"));
+    assert!(zn > zo, "zigzag {zn} m vs {zo} m without reflections");
+    let (rn, ro) = (mean(NoFilter, "turn_reversals_per_m"), mean(NoReflections, "turn_reversals_per_m"));
+    assert!(rn > ro, "turn reversals {rn}/m vs {ro}/m without reflections");
     finding("b");
 }
 
 #[test]
 fn c_farther_filter_reduces_but_does_not_remove_the_zigzag() {
+    use Variant::{NoFilter, NoReflections, Paper};
+    for metric in ["zigzag_rms_m", "turn_reversals_per_m"] {
+        let (p, n, o) = (mean(Paper, metric), mean(NoFilter, metric), mean(NoReflections, metric));
+        assert!(p < n && p > o, "{metric}: paper {p}, no filter {n}, no reflections {o}");
+    }
+    let (mp, mn) = (mean(Paper, "mirror_lock_fraction"), mean(NoFilter, "mirror_lock_fraction"));
+    assert!(mp < mn && mp > 0.0, "mirror lock {mp} vs {mn} without filter");
     finding("c");
 }
 
 #[test]
 fn d_without_reflections_no_mirror_lock_and_less_zigzag() {
+    use Variant::{NoReflections, Paper};
+    for metric in ["zigzag_rms_m", "turn_reversals_per_m"] {
+        let (o, p) = (mean(NoReflections, metric), mean(Paper, metric));
+        assert!(o < p, "{metric}: {o} without reflections vs {p}");
+    }
     finding("d");
     // exactly zero on every seed, not just on average
     for r in &study().fig5[Variant::ALL.iter().position(|v| *v == Variant::NoReflections).unwrap()] {
@@ -65,11 +109,20 @@ fn d_without_reflections_no_mirror_lock_and_less_zigzag() {
 
 #[test]
 fn e_follower_avoids_at_convex_corners() {
+    let convex = mean(Variant::Paper, "convex_avoidance_fraction");
+    let straight = mean(Variant::Paper, "straight_avoidance_fraction");
+    assert!(
+        convex > 0.0 && convex > straight,
+        "avoiding {convex} at convex corners, {straight} on straights"
+    );
     finding("e");
 }
 
 #[test]
 fn f_follower_cuts_concave_corners() {
+    let concave = mean(Variant::Paper, "concave_path_deviation_max_m");
+    let straight = mean(Variant::Paper, "straight_path_deviation_max_m");
+    assert!(concave > straight, "deviation {concave} m at concave corners vs {straight} m on straights");
     finding("f");
 }
 
