@@ -14,19 +14,25 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod avoid;
 pub mod braitenberg;
 pub mod epuck;
+pub mod follower;
 pub mod kinematics;
 pub mod math;
 pub mod path;
-pub mod track;
-pub mod tracker;
+pub mod path_follower;
+pub mod pursuit;
+pub mod target_tracker;
 pub mod wall_follow;
 
+pub use avoid::AvoidParams;
 pub use braitenberg::{Braitenberg, BraitenbergParams};
+pub use follower::{FollowerParams, LostParams, MirrorFilter};
 pub use kinematics::OdomPose;
-pub use track::{MirrorFilter, Track, TrackMode, TrackParams};
-pub use tracker::{Tracker, TrackerParams};
+pub use path_follower::{PathFollower, PathParams};
+pub use pursuit::{PursuitFollower, PursuitParams};
+pub use target_tracker::{TargetTracker, TargetTrackerParams};
 pub use wall_follow::{Side, WallFollow, WallFollowParams};
 
 /// Number of IR proximity sensors on the e-puck (ps0 front-right ... ps7 front-left,

@@ -121,7 +121,7 @@ pub fn roles(s: &Scenario) -> Vec<Role> {
         .map(|r| match &r.controller {
             ControllerSpec::WallFollow(p) => Role::WallFollower { distance_m: p.distance_m },
             ControllerSpec::Track(p) => {
-                Role::Follower { target: p.target as usize, distance_m: p.distance_m }
+                Role::Follower { target: p.follower().target as usize, distance_m: p.follower().distance_m }
             }
             _ => Role::Other,
         })

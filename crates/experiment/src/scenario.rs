@@ -9,7 +9,8 @@
 //! Every table rejects unknown fields. Controller parameters that depend on the
 //! body (the wall follower's body radius and wheel limit, the follower's wheel
 //! limit, the Braitenberg wheel radius) are taken from the robot's `[robots.body]`.
-//! Defaults are those of [`WallFollowParams`], [`TrackParams`], [`BraitenbergParams`],
+//! Defaults are those of [`WallFollowParams`], [`PursuitParams`], [`PathParams`],
+//! [`BraitenbergParams`],
 //! [`wallfollow_sim::BodyParams`], [`wallfollow_sim::IrParams`] and
 //! [`wallfollow_sim::RabParams`].
 //!
@@ -38,7 +39,8 @@ use std::path::Path;
 use std::str::FromStr;
 
 use wallfollow_control::{
-    Braitenberg, BraitenbergParams, Controller, Track, TrackParams, WallFollow, WallFollowParams,
+    Braitenberg, BraitenbergParams, Controller, FollowerParams, PathFollower, PathParams, PursuitFollower,
+    PursuitParams, WallFollow, WallFollowParams,
 };
 use wallfollow_sim::WorldSpec;
 
@@ -84,8 +86,9 @@ pub struct RobotEntry {
 pub enum ControllerSpec {
     /// The leader's wall follower, eq. (4)-(7).
     WallFollow(WallFollowParams),
-    /// The follower, eq. (8)-(9); `target` is the index (R&B id) of the robot followed.
-    Track(TrackParams),
+    /// A follower (`controller = "track"`); its target is the index (R&B id) of the
+    /// robot followed.
+    Track(FollowerSpec),
     /// Braitenberg obstacle avoidance (benchmark workload).
     Braitenberg(BraitenbergParams),
 }
@@ -95,7 +98,8 @@ impl ControllerSpec {
     pub fn build(&self) -> Box<dyn Controller + Send> {
         match self {
             ControllerSpec::WallFollow(p) => Box::new(WallFollow::new(*p)),
-            ControllerSpec::Track(p) => Box::new(Track::new(*p)),
+            ControllerSpec::Track(FollowerSpec::Pursuit(p)) => Box::new(PursuitFollower::new(*p)),
+            ControllerSpec::Track(FollowerSpec::Path(p)) => Box::new(PathFollower::new(*p)),
             ControllerSpec::Braitenberg(p) => Box::new(Braitenberg::new(*p)),
         }
     }
@@ -106,6 +110,34 @@ impl ControllerSpec {
             ControllerSpec::WallFollow(_) => "wall_follow",
             ControllerSpec::Track(_) => "track",
             ControllerSpec::Braitenberg(_) => "braitenberg",
+        }
+    }
+}
+
+/// A follower's controller, from `[robots.track]`: `mode = "pursuit"` (the default)
+/// is the paper's follower, `mode = "path"` the path follower.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FollowerSpec {
+    /// The paper's follower, eq. (8)-(9).
+    Pursuit(PursuitParams),
+    /// The path follower (beyond the paper).
+    Path(PathParams),
+}
+
+impl FollowerSpec {
+    /// What both followers have: target, spacing `D`, mirror filter, avoidance.
+    pub fn follower(&self) -> &FollowerParams {
+        match self {
+            FollowerSpec::Pursuit(p) => &p.follower,
+            FollowerSpec::Path(p) => &p.follower,
+        }
+    }
+
+    /// The scenario's `mode`: `pursuit` or `path`.
+    pub fn mode(&self) -> &'static str {
+        match self {
+            FollowerSpec::Pursuit(_) => "pursuit",
+            FollowerSpec::Path(_) => "path",
         }
     }
 }

@@ -3,7 +3,7 @@
 use super::*;
 use std::f64::consts::PI;
 use toml_edit::DocumentMut;
-use wallfollow_control::{MirrorFilter, Side};
+use wallfollow_control::{AvoidParams, LostParams, MirrorFilter, Side};
 use wallfollow_sim::{BodyParams, IrParams, Pose, RabParams, RangeNoise, Vec2};
 
 const BASE: &str = r##"name = "paper-fig4"
@@ -132,10 +132,12 @@ fn valid_scenario_round_trip() {
         other => panic!("leader: {other:?}"),
     }
     match &s.robots[1].controller {
-        ControllerSpec::Track(p) => {
+        ControllerSpec::Track(spec) => {
+            assert_eq!(spec.mode(), "pursuit");
+            let p = spec.follower();
             assert_eq!(p.target, 0);
             assert_eq!(p.distance_m, 0.10);
-            assert_eq!(p.ir_threshold, 150);
+            assert_eq!(p.avoid.ir_threshold, 150);
             assert_eq!(p.mirror_filter, MirrorFilter::Farther);
             assert_eq!(p.max_wheel_rad_s, body.max_wheel_rad_s);
         }
@@ -257,22 +259,21 @@ max_messages = 5
     }
     match &s.robots[2].controller {
         ControllerSpec::Track(p) => {
-            let expect = TrackParams {
-                target: 0,
-                distance_m: 0.12,
-                ir_threshold: 200,
-                mirror_filter: MirrorFilter::None,
+            let expect = FollowerSpec::Pursuit(PursuitParams {
+                follower: FollowerParams {
+                    target: 0,
+                    distance_m: 0.12,
+                    mirror_filter: MirrorFilter::None,
+                    max_wheel_rad_s: BodyParams::default().max_wheel_rad_s,
+                    avoid: AvoidParams { ir_threshold: 200, forward_rad_s: 5.0, turn_rad_s: 6.0 },
+                    lost: LostParams { search_turn_rad_s: 7.0, hold_s: 0.2 },
+                    ..FollowerParams::default()
+                },
                 kp_phi: 1.0,
                 kd_phi: 2.0,
                 kp_d: 3.0,
                 kd_d: 4.0,
-                max_wheel_rad_s: BodyParams::default().max_wheel_rad_s,
-                avoid_forward_rad_s: 5.0,
-                avoid_turn_rad_s: 6.0,
-                search_turn_rad_s: 7.0,
-                lost_hold_s: 0.2,
-                ..TrackParams::default()
-            };
+            });
             assert_eq!(*p, expect);
         }
         other => panic!("{other:?}"),
@@ -322,7 +323,7 @@ fn overrides_by_robot_name_and_seed() {
     match (&s.robots[0].controller, &s.robots[1].controller) {
         (ControllerSpec::WallFollow(w), ControllerSpec::Track(t)) => {
             assert_eq!(w.distance_m, 0.06);
-            assert_eq!(t.mirror_filter, MirrorFilter::None);
+            assert_eq!(t.follower().mirror_filter, MirrorFilter::None);
         }
         other => panic!("{other:?}"),
     }
@@ -372,7 +373,7 @@ fn robots_as_an_inline_array() {
     let text = format!("robots = [{robots}{head}");
     let s = ok(&text, &["robots.b.track.distance_m=0.2"]);
     match &s.robots[1].controller {
-        ControllerSpec::Track(p) => assert_eq!((p.target, p.distance_m), (0, 0.2)),
+        ControllerSpec::Track(p) => assert_eq!((p.follower().target, p.follower().distance_m), (0, 0.2)),
         other => panic!("{other:?}"),
     }
     let e = err(&text, &["robots.b.track.distance_m=-1"]);
@@ -1111,4 +1112,28 @@ fn errors_say_whether_the_shape_or_a_value_is_wrong() {
         assert_eq!(e.kind(), crate::ErrorKind::Input, "{e}");
     }
     assert!(!err("not = [toml", &[]).is_value_error(), "a syntax error is not a value error");
+}
+
+#[test]
+fn track_mode_path_maps_to_the_path_follower_with_its_own_fields() {
+    let sets = [
+        "robots.follower.track.mode=path",
+        "robots.follower.track.mirror_filter=gated",
+        "robots.follower.track.lookahead_m=0.07",
+        "robots.follower.track.smoothing_s=0",
+        "robots.follower.track.kp_d=120",
+        "robots.follower.track.distance_m=0.11",
+    ];
+    let s = ok(BASE, &sets);
+    match &s.robots[1].controller {
+        ControllerSpec::Track(FollowerSpec::Path(p)) => {
+            assert_eq!((p.lookahead_m, p.smoothing_s, p.kp_d), (0.07, 0.0, 120.0));
+            assert_eq!((p.follower.distance_m, p.follower.mirror_filter), (0.11, MirrorFilter::Gated));
+            assert_eq!(p.turn_gain, PathParams::default().turn_gain);
+        }
+        other => panic!("{other:?}"),
+    }
+    // pursuit fields are still validated in path mode
+    let e = err(BASE, &["robots.follower.track.mode=path", "robots.follower.track.kp_phi=nan"]);
+    assert!(e.to_string().contains("robots.follower.track.kp_phi"), "{e}");
 }

@@ -2,7 +2,8 @@
 //! semantic check, each with its own message.
 
 use wallfollow_control::{
-    BraitenbergParams, MirrorFilter, RobotId, Side, TrackMode, TrackParams, WallFollowParams,
+    AvoidParams, BraitenbergParams, FollowerParams, LostParams, MirrorFilter, PathParams, PursuitParams,
+    RobotId, Side, WallFollowParams,
 };
 use wallfollow_sim::{
     BodyParams, IrParams, Pose, RabParams, RangeNoise, RobotSpec, Segment, Vec2, WallSpec, WorldSpec,
@@ -10,7 +11,7 @@ use wallfollow_sim::{
 
 use super::locate::{Context, FieldPath};
 use super::raw::{RawBody, RawRab, RawRobot, RawScenario, RawTrack, RawWallFollow};
-use super::{ControllerSpec, RobotEntry, Scenario, ScenarioError};
+use super::{ControllerSpec, FollowerSpec, RobotEntry, Scenario, ScenarioError};
 
 type Result<T> = std::result::Result<T, ScenarioError>;
 
@@ -409,8 +410,9 @@ fn track(
     body: &BodyParams,
     robot: &FieldPath,
     names: &[&str],
-) -> Result<(TrackParams, usize)> {
-    let d = TrackParams::default();
+) -> Result<(FollowerSpec, usize)> {
+    let d = FollowerParams::default();
+    let (dp, dq) = (PursuitParams::default(), PathParams::default());
     let tp = p.k("target");
     let Some(target_name) = raw.target.as_deref() else {
         return Err(ctx.shape_error(&tp, "required, but missing: the name of the robot to follow"));
@@ -425,11 +427,11 @@ fn track(
         return Err(ctx.error(&tp, format!("robot \"{target_name}\" cannot follow itself")));
     }
     let ir_threshold = match &raw.ir_threshold {
-        None => d.ir_threshold,
+        None => d.avoid.ir_threshold,
         Some(v) => {
             let what = format!("an integer in 0..={IR_MAX} (the IR sensors' raw range)");
             let t = integer(ctx, &p.k("ir_threshold"), v, 0, IR_MAX, &what)?;
-            u16::try_from(t).unwrap_or(d.ir_threshold)
+            u16::try_from(t).unwrap_or(d.avoid.ir_threshold)
         }
     };
     let mirror_filter = match raw.mirror_filter.as_deref() {
@@ -442,52 +444,56 @@ fn track(
             }
         }
     };
-    let mode = match raw.mode.as_deref() {
-        None => d.mode,
-        Some(s) => match one_of(ctx, &p.k("mode"), "track mode", s, &["pursuit", "path"])? {
-            "path" => TrackMode::Path,
-            _ => TrackMode::Pursuit,
-        },
+    let path = match raw.mode.as_deref() {
+        None => false,
+        Some(s) => one_of(ctx, &p.k("mode"), "track mode", s, &["pursuit", "path"])? == "path",
     };
-    let params = TrackParams {
-        target: RobotId::try_from(target).unwrap_or(RobotId::MAX),
-        distance_m: opt(ctx, &p.k("distance_m"), raw.distance_m, d.distance_m, positive)?,
+    // validated in the order of the fields in the file's documentation; each
+    // controller keeps its own
+    let distance_m = opt(ctx, &p.k("distance_m"), raw.distance_m, d.distance_m, positive)?;
+    let kp_phi = opt(ctx, &p.k("kp_phi"), raw.kp_phi, dp.kp_phi, finite)?;
+    let kd_phi = opt(ctx, &p.k("kd_phi"), raw.kd_phi, dp.kd_phi, finite)?;
+    let kp_d = opt(ctx, &p.k("kp_d"), raw.kp_d, dp.kp_d, finite)?;
+    let kd_d = opt(ctx, &p.k("kd_d"), raw.kd_d, dp.kd_d, finite)?;
+    let avoid = AvoidParams {
         ir_threshold,
-        mirror_filter,
-        kp_phi: opt(ctx, &p.k("kp_phi"), raw.kp_phi, d.kp_phi, finite)?,
-        kd_phi: opt(ctx, &p.k("kd_phi"), raw.kd_phi, d.kd_phi, finite)?,
-        kp_d: opt(ctx, &p.k("kp_d"), raw.kp_d, d.kp_d, finite)?,
-        kd_d: opt(ctx, &p.k("kd_d"), raw.kd_d, d.kd_d, finite)?,
-        max_wheel_rad_s: body.max_wheel_rad_s,
-        avoid_forward_rad_s: opt(
+        forward_rad_s: opt(
             ctx,
             &p.k("avoid_forward_rad_s"),
             raw.avoid_forward_rad_s,
-            d.avoid_forward_rad_s,
+            d.avoid.forward_rad_s,
             finite,
         )?,
-        avoid_turn_rad_s: opt(
-            ctx,
-            &p.k("avoid_turn_rad_s"),
-            raw.avoid_turn_rad_s,
-            d.avoid_turn_rad_s,
-            finite,
-        )?,
+        turn_rad_s: opt(ctx, &p.k("avoid_turn_rad_s"), raw.avoid_turn_rad_s, d.avoid.turn_rad_s, finite)?,
+    };
+    let lost = LostParams {
         search_turn_rad_s: opt(
             ctx,
             &p.k("search_turn_rad_s"),
             raw.search_turn_rad_s,
-            d.search_turn_rad_s,
+            d.lost.search_turn_rad_s,
             finite,
         )?,
-        lost_hold_s: opt(ctx, &p.k("lost_hold_s"), raw.lost_hold_s, d.lost_hold_s, non_negative)?,
-        mode,
-        lookahead_m: opt(ctx, &p.k("lookahead_m"), raw.lookahead_m, d.lookahead_m, positive)?,
-        turn_gain: opt(ctx, &p.k("turn_gain"), raw.turn_gain, d.turn_gain, finite)?,
-        smoothing_s: opt(ctx, &p.k("smoothing_s"), raw.smoothing_s, d.smoothing_s, non_negative)?,
+        hold_s: opt(ctx, &p.k("lost_hold_s"), raw.lost_hold_s, d.lost.hold_s, non_negative)?,
+    };
+    let lookahead_m = opt(ctx, &p.k("lookahead_m"), raw.lookahead_m, dq.lookahead_m, positive)?;
+    let turn_gain = opt(ctx, &p.k("turn_gain"), raw.turn_gain, dq.turn_gain, finite)?;
+    let smoothing_s = opt(ctx, &p.k("smoothing_s"), raw.smoothing_s, dq.smoothing_s, non_negative)?;
+    let follower = FollowerParams {
+        target: RobotId::try_from(target).unwrap_or(RobotId::MAX),
+        distance_m,
+        mirror_filter,
+        avoid,
+        lost,
+        max_wheel_rad_s: body.max_wheel_rad_s,
         wheel_radius_m: body.wheel_radius_m,
         axle_m: body.axle_m,
         ..d
+    };
+    let params = if path {
+        FollowerSpec::Path(PathParams { follower, kp_d, lookahead_m, turn_gain, smoothing_s, ..dq })
+    } else {
+        FollowerSpec::Pursuit(PursuitParams { follower, kp_phi, kd_phi, kp_d, kd_d })
     };
     Ok((params, target))
 }

@@ -8,7 +8,9 @@
 use super::common::*;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use wallfollow_control::{Braitenberg, BraitenbergParams, Track, TrackParams, WallFollow, WallFollowParams};
+use wallfollow_control::{
+    Braitenberg, BraitenbergParams, PursuitFollower, PursuitParams, WallFollow, WallFollowParams,
+};
 use wallfollow_sim::{BoxedController, IrParams, Pose, RabParams, Simulation};
 
 struct Counting;
@@ -61,7 +63,7 @@ fn allocations_per_step(k: usize, rab: bool) -> Vec<u64> {
         robots.push(robot(&format!("r{i}"), pose));
         controllers.push(match i {
             0 => Box::new(WallFollow::new(WallFollowParams::default())),
-            1 | 2 => Box::new(Track::new(TrackParams { target: 0, ..Default::default() })),
+            1 | 2 => Box::new(PursuitFollower::new(PursuitParams::default())),
             _ => Box::new(Braitenberg::new(BraitenbergParams::default())),
         });
     }

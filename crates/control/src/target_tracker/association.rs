@@ -3,7 +3,7 @@
 //! on the innovation covariance, the nearest gated copy, and the manoeuvre detector.
 
 use super::kalman::{PolarInnovation, polar_innovation};
-use super::{TrackUpdate, Tracker};
+use super::{TargetTracker, TrackUpdate};
 use crate::kinematics::OdomPose;
 use crate::math::{cos, sin, sqrt, wrap_angle};
 use crate::{RabReading, RobotId};
@@ -39,7 +39,7 @@ struct SensedWall {
     normal: (f64, f64),
 }
 
-impl Tracker {
+impl TargetTracker {
     /// A wall return tells the wall's line only near the return's bearing: a copy
     /// seen within 60 degrees of it is tested against that line (a finite wall seen
     /// at a shallow angle may end before the copy).

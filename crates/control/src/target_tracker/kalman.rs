@@ -3,7 +3,7 @@
 //! (raised while a manoeuvre is detected), and the update in the board's own terms,
 //! bearing and log-range (an extended Kalman update), or in the plane.
 
-use super::Tracker;
+use super::TargetTracker;
 use super::association::{MANOEUVRE_ACCEL_SCALE, MANOEUVRE_THRESHOLD};
 use crate::RabReading;
 use crate::kinematics::OdomPose;
@@ -24,7 +24,7 @@ pub(super) struct Prediction {
     pub dt: f64,
 }
 
-impl Tracker {
+impl TargetTracker {
     pub(super) fn predict(&mut self, dt: f64) {
         let x = &mut self.x;
         x[0] += dt * x[2];

@@ -46,7 +46,7 @@ use smoother::Epoch;
 
 /// Parameters of the tracker.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TrackerParams {
+pub struct TargetTrackerParams {
     /// Bearing noise the gate assumes, rad (default 0.05, about 3 degrees).
     pub bearing_sigma_rad: f64,
     /// Noise of ln(range) the gate assumes (default 0.35).
@@ -60,9 +60,9 @@ pub struct TrackerParams {
     pub coast_limit_s: f64,
 }
 
-impl Default for TrackerParams {
+impl Default for TargetTrackerParams {
     fn default() -> Self {
-        TrackerParams {
+        TargetTrackerParams {
             bearing_sigma_rad: 0.05,
             log_range_sigma: 0.35,
             gate: 9.2,
@@ -83,8 +83,8 @@ pub struct TrackUpdate {
 
 /// The Kalman-filter target tracker (module docs).
 #[derive(Debug, Clone)]
-pub struct Tracker {
-    params: TrackerParams,
+pub struct TargetTracker {
+    params: TargetTrackerParams,
     target: RobotId,
     /// State x, y, vx, vy in the odometry frame.
     x: [f64; 4],
@@ -104,10 +104,10 @@ pub struct Tracker {
     hist_len: usize,
 }
 
-impl Tracker {
+impl TargetTracker {
     /// A tracker of robot `target`.
-    pub fn new(target: RobotId, params: TrackerParams) -> Self {
-        Tracker {
+    pub fn new(target: RobotId, params: TargetTrackerParams) -> Self {
+        TargetTracker {
             params,
             target,
             x: [0.0; 4],
@@ -154,7 +154,7 @@ impl Tracker {
     ///
     /// The update is in the plane, with a covariance scaled by the measured range.
     /// That weighs short readings more and pulls the estimate short (see
-    /// [`Tracker::step`]), but the copies such a filter lets through include
+    /// [`TargetTracker::step`]), but the copies such a filter lets through include
     /// mirror images, which read long: an unbiased update would follow them (measured
     /// with `wallfollow report compare`: path + farther loses its target about a
     /// third of the time with it).
@@ -187,7 +187,7 @@ mod tests {
 
     #[test]
     fn converges_on_a_steady_target_and_rejects_its_mirror() {
-        let mut t = Tracker::new(0, TrackerParams::default());
+        let mut t = TargetTracker::new(0, TargetTrackerParams::default());
         let pose = OdomPose::default();
         // target 10 cm ahead; a wall 8.5 cm to the right (own return at -90 deg)
         for _ in 0..50 {
@@ -205,7 +205,7 @@ mod tests {
 
     #[test]
     fn restarts_from_the_nearest_copy() {
-        let mut t = Tracker::new(0, TrackerParams::default());
+        let mut t = TargetTracker::new(0, TargetTrackerParams::default());
         let u = t.step(&OdomPose::default(), &[det(0.8, 0.3, 0), det(0.1, 0.12, 0)], 1, 0.032);
         assert_eq!(u.used, Some(1));
         assert!(t.is_initialised());
@@ -226,7 +226,7 @@ mod tests {
         // a target at rest 12 cm ahead, ranges with a lognormal error of 0.3: the
         // estimate stays within 4% (a plane update weighted by the measured range
         // settles about 13% short)
-        let mut t = Tracker::new(0, TrackerParams::default());
+        let mut t = TargetTracker::new(0, TargetTrackerParams::default());
         let pose = OdomPose::default();
         let mut n = normals(7);
         let mut sum = 0.0;
@@ -247,7 +247,7 @@ mod tests {
         // returns by the target's body): its mirror arrives on the same bearing,
         // farther; the gate admits both and the nearer is the target, even when its
         // range reads short and the mirror's reads close to the prediction
-        let mut t = Tracker::new(0, TrackerParams::default());
+        let mut t = TargetTracker::new(0, TargetTrackerParams::default());
         let pose = OdomPose::default();
         for _ in 0..30 {
             t.step(&pose, &[det(0.0, 0.10, 0)], 1, 0.032);
@@ -261,7 +261,7 @@ mod tests {
         // a target 9 cm ahead at 8 cm/s stops and turns 90 degrees left within
         // 0.4 s, then drives on across the follower's view: with noisy bearings
         // the track must follow without losing its gate for long
-        let mut t = Tracker::new(0, TrackerParams::default());
+        let mut t = TargetTracker::new(0, TargetTrackerParams::default());
         let pose = OdomPose::default();
         let mut n = normals(3);
         let dt = 0.032;

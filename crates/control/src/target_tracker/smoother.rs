@@ -3,10 +3,10 @@
 //! target's past positions from every detection since. A path follower remembers
 //! these smoothed positions as the target's path.
 
-use super::Tracker;
+use super::TargetTracker;
 use super::kalman::inverse4;
 
-/// Most periods the smoother remembers ([`Tracker::smoothed`]).
+/// Most periods the smoother remembers ([`TargetTracker::smoothed`]).
 pub const HISTORY: usize = 64;
 
 /// One period of the filter, as the fixed-lag smoother needs it.
@@ -22,7 +22,7 @@ pub(super) struct Epoch {
     dt: f64,
 }
 
-impl Tracker {
+impl TargetTracker {
     /// Number of periods the smoother holds (at most [`HISTORY`]).
     pub fn history_len(&self) -> usize {
         self.hist_len
@@ -113,7 +113,7 @@ impl Tracker {
 mod tests {
     use super::*;
     use crate::kinematics::OdomPose;
-    use crate::tracker::TrackerParams;
+    use crate::target_tracker::TargetTrackerParams;
     use crate::{RabReading, RobotId};
 
     fn det(b: f64, r: f64, s: RobotId) -> RabReading {
@@ -126,7 +126,7 @@ mod tests {
         // noisy bearing (deterministic pseudo-noise): the lateral error of the
         // estimate 20 periods back, given the periods since, is smaller than that of
         // the filtered estimate when it was the newest
-        let mut t = Tracker::new(0, TrackerParams::default());
+        let mut t = TargetTracker::new(0, TargetTrackerParams::default());
         let pose = OdomPose::default();
         let mut seed = 12345u64;
         let mut noise = || {
@@ -152,7 +152,7 @@ mod tests {
 
     #[test]
     fn smoother_starts_over_with_a_new_track() {
-        let mut t = Tracker::new(0, TrackerParams::default());
+        let mut t = TargetTracker::new(0, TargetTrackerParams::default());
         let pose = OdomPose::default();
         for _ in 0..10 {
             t.step_with(&pose, &[det(0.0, 0.1, 0)], Some(0), 0.032);
