@@ -333,8 +333,10 @@ pub fn write_comparison(
     );
     let _ = writeln!(
         md,
-        "| arena | follower | contacts, follower | contacts, leader | laps, follower / leader | \
-         path deviation RMS (mm) | target lost (%) |\n|---|---|---|---|---|---|---|"
+        "| arena | follower | contacts, follower | contacts, leader | laps, follower / leader | {} | {} |\n\
+         |---|---|---|---|---|---|---|",
+        titled("path_deviation_rms_m"),
+        titled("target_lost_fraction")
     );
     for (arena, designs) in ARENAS.iter().zip(&c.arenas) {
         for (d, runs) in ARENA_DESIGNS.iter().zip(designs) {
