@@ -24,7 +24,7 @@ impl Vec2 {
     /// Unit vector at angle `a`, rad.
     #[inline]
     pub fn from_angle(a: f64) -> Self {
-        let (s, c) = a.sin_cos();
+        let (s, c) = crate::math::sin_cos(a);
         Vec2 { x: c, y: s }
     }
     /// Dot product.
@@ -50,7 +50,7 @@ impl Vec2 {
     /// Angle of the vector, rad.
     #[inline]
     pub fn angle(self) -> f64 {
-        self.y.atan2(self.x)
+        crate::math::atan2(self.y, self.x)
     }
     /// Unit vector (or zero for zero).
     #[inline]
@@ -66,7 +66,7 @@ impl Vec2 {
     /// Rotated by `a`, rad.
     #[inline]
     pub fn rotated(self, a: f64) -> Vec2 {
-        let (s, c) = a.sin_cos();
+        let (s, c) = crate::math::sin_cos(a);
         Vec2 { x: c * self.x - s * self.y, y: s * self.x + c * self.y }
     }
 }

@@ -190,7 +190,7 @@ impl IrScratch {
     ) {
         self.segments.clear();
         self.discs.clear();
-        self.sin_cos = pose.theta.sin_cos();
+        self.sin_cos = crate::math::sin_cos(pose.theta);
         let c = pose.position();
         let h = Vec2::new(reach, reach);
         walls.near(c - h, c + h, |_, s| {

@@ -12,6 +12,7 @@ pub mod geometry;
 pub mod grid;
 pub mod ir;
 pub mod kinematics;
+pub mod math;
 pub mod rab;
 pub mod simulation;
 pub mod spec;

@@ -5,6 +5,7 @@
 //! receiver reads a distance `d_eq`; the models below add the noise of a real board
 //! to it.
 
+use crate::math::exp;
 use crate::spec::RangeNoise;
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -39,7 +40,7 @@ const MEASURED: [PowerAt; 9] = [
 pub(super) fn noisy_range<R: Rng + ?Sized>(noise: RangeNoise, d_eq: f64, rng: &mut R) -> f64 {
     let z: f64 = StandardNormal.sample(rng);
     match noise {
-        RangeNoise::Inverse { sigma } => d_eq * (sigma * z).exp(),
+        RangeNoise::Inverse { sigma } => d_eq * exp(sigma * z),
         RangeNoise::Measured => {
             let cm = d_eq * 100.0;
             let t = &MEASURED;
@@ -51,8 +52,8 @@ pub(super) fn noisy_range<R: Rng + ?Sized>(noise: RangeNoise, d_eq: f64, rng: &m
                 let u = (cm - a.cm) / (b.cm - a.cm);
                 (a.mu + u * (b.mu - a.mu), a.sigma + u * (b.sigma - a.sigma))
             };
-            let power = (mu + sd * z).exp();
-            (9.06422 - 0.00565075 * power).exp() / 100.0
+            let power = exp(mu + sd * z);
+            exp(9.06422 - 0.00565075 * power) / 100.0
         }
     }
 }
@@ -63,7 +64,7 @@ pub(super) fn noisy_range<R: Rng + ?Sized>(noise: RangeNoise, d_eq: f64, rng: &m
 #[inline]
 pub(super) fn own_range<R: Rng + ?Sized>(d: f64, sigma: f64, rng: &mut R) -> f64 {
     let z: f64 = StandardNormal.sample(rng);
-    d * (sigma * z).exp()
+    d * exp(sigma * z)
 }
 
 #[cfg(test)]

@@ -24,7 +24,7 @@ pub(super) struct RxFrame {
 impl RxFrame {
     /// The frame of a receiver at `pose`.
     pub fn new(pose: &Pose) -> Self {
-        RxFrame { at: pose.position(), sin_cos: (-pose.theta).sin_cos() }
+        RxFrame { at: pose.position(), sin_cos: crate::math::sin_cos(-pose.theta) }
     }
 
     /// The receiver's position, world frame, m.
@@ -86,7 +86,7 @@ impl<const PRUNE: bool> Reception<'_, PRUNE> {
     ) -> Detection {
         let true_bearing = self.rx.bearing_to(apparent);
         let zb: f64 = StandardNormal.sample(rng);
-        let bearing = wallfollow_control::math::wrap_angle(true_bearing + zb * self.params.bearing_noise_rad);
+        let bearing = crate::math::wrap_angle(true_bearing + zb * self.params.bearing_noise_rad);
         Detection {
             reading: RabReading { bearing_rad: bearing, range_m: range_est, sender },
             provenance,

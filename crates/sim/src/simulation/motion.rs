@@ -67,7 +67,7 @@ impl WorldView<'_> {
     /// robots where they are now, stopping translation at the first contact (a disc
     /// may always turn in place). Reads only; [`Move::apply_to`] commits it.
     pub fn plan_move(&self, i: usize, wheels: WheelCommand, dt: f64) -> Move {
-        self.plan_move_from(i, wheels, dt, self.poses[i].theta.sin_cos())
+        self.plan_move_from(i, wheels, dt, crate::math::sin_cos(self.poses[i].theta))
     }
 
     /// [`Self::plan_move`] given `(sin, cos)` of the robot's heading.

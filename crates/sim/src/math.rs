@@ -1,0 +1,48 @@
+//! The simulator's transcendental functions, all from one deterministic library:
+//! [`libm`] (a pure-Rust port of musl's math), the library the controllers use
+//! through [`wallfollow_control::math`]. Std's `sin`, `cos`, `atan2`, `exp` call
+//! the platform's C library, whose last bits differ between libcs (glibc, musl,
+//! macOS); these do not.
+//!
+//! One exception remains on the simulation path: `rand_distr`'s `StandardNormal`
+//! (the noise) takes `exp` and `ln` from `num-traits`, which uses std's as soon as
+//! any crate of the build enables `num-traits/std` (the plotting crate does). They
+//! enter only the ziggurat's rare cases: the wedge test (`exp`; a last-bit
+//! difference changes its outcome only if a uniform draw falls within a few ulps
+//! of the boundary, about 1e-16 per test) and the tail beyond 3.65 sigma (`ln`,
+//! about 2.6e-4 of the draws), whose value can then differ in its last bit.
+//!
+//! `f64::sqrt`, `abs`, `floor`, `ceil`, `min`, `max` and the four operations are
+//! not here: IEEE 754 defines them exactly (correctly rounded), on every platform.
+
+pub use wallfollow_control::math::{atan2, cos, sin, wrap_angle};
+
+/// `(sin x, cos x)`, rad.
+#[inline]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    (sin(x), cos(x))
+}
+
+/// `e^x`.
+#[inline]
+pub fn exp(x: f64) -> f64 {
+    libm::exp(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn these_are_libm_values() {
+        for k in -40..40 {
+            let x = k as f64 * 0.173;
+            assert_eq!(sin_cos(x), (libm::sin(x), libm::cos(x)));
+            assert_eq!(exp(x).to_bits(), libm::exp(x).to_bits());
+            assert_eq!(atan2(x, 0.3).to_bits(), libm::atan2(x, 0.3).to_bits());
+        }
+        // a few values every correct exp gives to the last bit
+        assert_eq!(exp(0.0), 1.0);
+        assert_eq!(sin_cos(0.0), (0.0, 1.0));
+    }
+}
