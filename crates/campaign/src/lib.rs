@@ -36,6 +36,7 @@
 //! Killing a sweep at any moment leaves whole rows only; running it again skips the
 //! runs in the journal. [`merge()`] joins shard directories, [`slurm`] writes
 //! (and submits) a Slurm job array, [`plot()`] draws a metric against a parameter.
+#![forbid(unsafe_code)]
 
 mod exec;
 pub mod journal;

@@ -16,6 +16,7 @@
 //!
 //! Units: world coordinates and radii are metres, headings radians (counter-clockwise from +x), image
 //! sizes pixels (SVG user units).
+#![forbid(unsafe_code)]
 
 use std::sync::OnceLock;
 

@@ -4,6 +4,7 @@
 //! A counting global allocator needs `unsafe impl GlobalAlloc`: this test binary is
 //! the one place the project uses `unsafe`, to measure exactly this; it only counts
 //! (per thread) and forwards to the system allocator.
+#![allow(unsafe_code)]
 
 use super::common::*;
 use std::alloc::{GlobalAlloc, Layout, System};
