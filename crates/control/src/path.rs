@@ -11,6 +11,17 @@ use crate::math::sqrt;
 /// Most points a trail keeps (oldest dropped first).
 pub const TRAIL_CAPACITY: usize = 256;
 
+/// Where a point projects on a [`Trail`] ([`Trail::project`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Projection {
+    /// Index (from the oldest point) of the segment it falls on.
+    pub segment: usize,
+    /// The nearest point of that segment, m.
+    pub point: (f64, f64),
+    /// Arc length from `point` to the trail's end, m.
+    pub rest_m: f64,
+}
+
 /// The remembered path of the target: points at least `min_step_m` apart, oldest
 /// first, in a fixed-size ring (no allocation; `no_std`).
 #[derive(Debug, Clone)]
@@ -86,9 +97,8 @@ impl Trail {
     }
 
     /// Projects `p` on the trail, searching forward from the last projection (the
-    /// follower only moves on): returns (segment index, point, arc length remaining
-    /// from the point to the trail's end).
-    pub fn project(&mut self, p: (f64, f64)) -> Option<(usize, (f64, f64), f64)> {
+    /// follower only moves on); `None` with fewer than two points.
+    pub fn project(&mut self, p: (f64, f64)) -> Option<Projection> {
         if self.len < 2 {
             return None;
         }
@@ -107,7 +117,7 @@ impl Trail {
         for j in k + 1..self.len - 1 {
             rest += dist(self.get(j), self.get(j + 1));
         }
-        Some((k, c, rest))
+        Some(Projection { segment: k, point: c, rest_m: rest })
     }
 
     /// The point `ahead_m` further along the trail from `c` on segment `k`, or `None`
@@ -229,7 +239,7 @@ mod tests {
         }
         t.push((0.2, 0.001)); // too close: ignored
         assert_eq!(t.len(), 21);
-        let (k, c, rest) = t.project((0.05, 0.02)).unwrap();
+        let Projection { segment: k, point: c, rest_m: rest } = t.project((0.05, 0.02)).unwrap();
         assert_eq!(k, 4);
         assert!((c.0 - 0.05).abs() < 1e-12 && c.1 == 0.0 && (rest - 0.15).abs() < 1e-12);
         let a = t.ahead(k, c, 0.03).unwrap();
@@ -276,15 +286,15 @@ mod tests {
         }
         // (projections only move forward along the trail)
         // on a straight stretch the goal is the plain look-ahead point
-        let (k, c, _) = t.project((0.02, 0.0)).unwrap();
+        let Projection { segment: k, point: c, .. } = t.project((0.02, 0.0)).unwrap();
         assert_eq!(t.ahead_straight(k, c, 0.05, 0.015, 0.003), t.ahead(k, c, 0.05));
-        let (k, c, _) = t.project((0.07, 0.0)).unwrap();
+        let Projection { segment: k, point: c, .. } = t.project((0.07, 0.0)).unwrap();
         let plain = t.ahead(k, c, 0.05).unwrap();
         assert!((plain.0 - 0.1).abs() < 1e-12 && (plain.1 - 0.02).abs() < 1e-12);
         let g = t.ahead_straight(k, c, 0.05, 0.015, 0.003).unwrap();
         assert!((g.0 - 0.1).abs() < 1e-12 && g.1.abs() < 1e-12, "{g:?}");
         // at the corner, the goal goes up the new leg
-        let (k, c, _) = t.project((0.1, 0.0)).unwrap();
+        let Projection { segment: k, point: c, .. } = t.project((0.1, 0.0)).unwrap();
         let g = t.ahead_straight(k, c, 0.05, 0.015, 0.003).unwrap();
         assert!((g.0 - 0.1).abs() < 1e-12 && g.1 > 0.04, "{g:?}");
     }

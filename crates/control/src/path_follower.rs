@@ -17,7 +17,7 @@ use crate::avoid::{Avoid, obstacle, turn_away, without_robots_beside};
 use crate::follower::{FollowerCore, FollowerParams, MirrorFilter, Sighting, select_target};
 use crate::kinematics::OdomPose;
 use crate::math::wrap_angle;
-use crate::path::{Trail, pursue};
+use crate::path::{Projection, Trail, pursue};
 use crate::target_tracker::{HISTORY, TargetTracker};
 use crate::{Controller, Decision, Mode, Readings, WheelCommand};
 
@@ -214,7 +214,7 @@ impl PathFollower {
         let odom = self.core.odom;
         let me = (odom.x, odom.y);
         let (goal, along) = match self.trail.project(me) {
-            Some((k, c, rest)) => {
+            Some(Projection { segment: k, point: c, rest_m: rest }) => {
                 let last = self.trail.get(self.trail.len() - 1);
                 let tail = libm::hypot(target.0 - last.0, target.1 - last.1);
                 // behind the trail's start (the follower has not reached the path yet):

@@ -51,13 +51,22 @@ impl Default for PursuitParams {
     }
 }
 
+/// A target sample eq. (8)-(9)'s derivative terms difference against.
+#[derive(Debug, Clone, Copy)]
+struct PursuitSample {
+    /// Bearing `phi_f`, rad.
+    phi_f: f64,
+    /// Distance error `d - D`, m.
+    e_d: f64,
+}
+
 /// The follower of eq. (8)-(9) with Fig. 3 avoidance.
 #[derive(Debug, Clone)]
 pub struct PursuitFollower {
     params: PursuitParams,
     core: FollowerCore,
-    /// the previous target sample (bearing rad, distance error m), for the derivatives
-    last: Option<(f64, f64)>,
+    /// the previous target sample, for the derivatives
+    last: Option<PursuitSample>,
 }
 
 impl PursuitFollower {
@@ -89,10 +98,12 @@ impl PursuitFollower {
         let p = &self.params;
         let e_d = d - p.follower.distance_m;
         let (dphi, dd) = match self.last {
-            Some((lp, ld)) if elapsed_s > 0.0 => (wrap_angle(phi_f - lp) / elapsed_s, (e_d - ld) / elapsed_s),
+            Some(PursuitSample { phi_f: lp, e_d: ld }) if elapsed_s > 0.0 => {
+                (wrap_angle(phi_f - lp) / elapsed_s, (e_d - ld) / elapsed_s)
+            }
             _ => (0.0, 0.0),
         };
-        self.last = Some((phi_f, e_d));
+        self.last = Some(PursuitSample { phi_f, e_d });
         let omega_f_phi = -(p.kp_phi * phi_f + p.kd_phi * dphi);
         let omega_fd = p.kp_d * e_d + p.kd_d * dd;
         // eq. (8) with eq. (9): omega'_f_phi = -omega_f_phi
