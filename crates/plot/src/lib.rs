@@ -53,6 +53,14 @@ const DESC_FONT: f64 = 18.0;
 const LABEL_FONT: f64 = 16.0;
 /// Smallest drawn body radius, pixels, so that tiny robots stay visible.
 const MIN_BODY_PX: f64 = 4.0;
+/// Most robot rows in a trajectory plot's legend: with more robots, the first
+/// `LEGEND_ROBOTS - 1` are listed and a last row says how many more there are, so that
+/// the image size and the legend do not grow with the number of robots.
+pub const LEGEND_ROBOTS: usize = 24;
+/// The last legend row of a trajectory plot with more than [`LEGEND_ROBOTS`] robots.
+fn more_robots(n: usize) -> String {
+    format!("+ {n} more robots")
+}
 /// Path points closer than this to the last drawn one are skipped, metres.
 const DECIMATE_M: f64 = 0.001;
 
@@ -591,6 +599,8 @@ enum LegendKey {
     Line(RGBColor),
     /// A bar series: a filled square.
     Bar(RGBColor),
+    /// The robots not listed: no marker.
+    More,
     /// A wall: a short thick dark line.
     Wall,
     /// A start pose: hollow circle with a heading tick.
@@ -626,6 +636,7 @@ fn draw_legend<DB: Canvas>(
                 area.draw(&Rectangle::new([(x0 + 8, y - 8), (x0 + 28, y + 8)], c.filled()))
                     .map_err(draw_err)?;
             }
+            LegendKey::More => {}
             LegendKey::Wall => stroke(area, vec![(x0, y), (x0 + 36, y)], WALL_COLOR, 4)?,
             LegendKey::Start => {
                 area.draw(&Circle::new(mid, 8, NEUTRAL.stroke_width(2))).map_err(draw_err)?;
@@ -715,16 +726,26 @@ impl TrajLayout {
         let (x, y) = (grow(x, pw), grow(y, ph));
         let step = nice_step(x.len().max(y.len()), TRAJ_LONG_SIDE_PX / 95.0);
 
-        let mut names: Vec<&str> = plot.robots.iter().map(|r| r.name).collect();
+        let (listed, more) = legend_robots(plot.robots.len());
+        // room for "+ N more" up to 10 million robots, so that the width does not depend on N
+        let widest_more = more.map(|_| more_robots(9_999_999));
+        let mut names: Vec<&str> = plot.robots[..listed].iter().map(|r| r.name).collect();
+        names.extend(widest_more.as_deref());
         names.extend(["wall", "start", "end"]);
         let legend = legend_width(names.into_iter())?;
+        let rows = (listed + usize::from(more.is_some())) as u32;
         let size = (
             pw as u32 + Y_LABEL_AREA + 2 * MARGIN + legend,
-            (ph as u32 + X_LABEL_AREA + 2 * MARGIN + TITLE_H)
-                .max(TITLE_H + 26 * (plot.robots.len() as u32 + 4)),
+            (ph as u32 + X_LABEL_AREA + 2 * MARGIN + TITLE_H).max(TITLE_H + 26 * (rows + 4)),
         );
         Ok(TrajLayout { size, x, y, legend, step })
     }
+}
+
+/// Robots listed by name in the legend of a plot of `n` robots, and how many more
+/// there are when not all are listed (at most [`LEGEND_ROBOTS`] rows in all).
+fn legend_robots(n: usize) -> (usize, Option<usize>) {
+    if n <= LEGEND_ROBOTS { (n, None) } else { (LEGEND_ROBOTS - 1, Some(n - (LEGEND_ROBOTS - 1))) }
 }
 
 /// Drops points closer than `min_step` (metres) to the last kept one and splits at non-finite points;
@@ -848,8 +869,13 @@ fn draw_trajectory<DB: Canvas>(
         }
     }
 
+    let (listed, more) = legend_robots(plot.robots.len());
+    let more = more.map(more_robots);
     let mut entries: Vec<(LegendKey, &str)> =
-        plot.robots.iter().map(|r| (LegendKey::Robot(r.color.plotters()), r.name)).collect();
+        plot.robots[..listed].iter().map(|r| (LegendKey::Robot(r.color.plotters()), r.name)).collect();
+    if let Some(more) = &more {
+        entries.push((LegendKey::More, more));
+    }
     if !plot.walls.is_empty() {
         entries.push((LegendKey::Wall, "wall"));
     }
