@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 
 use super::journal::{self, JOURNAL, Journal, Manifest, Record, Status};
+use super::lock::DirLock;
 use super::spec::{Shard, Spec};
 use super::{SweepError, io_err};
 use wallfollow_experiment::run::{self, RunError, RunOptions, RunResult};
@@ -18,7 +19,8 @@ use wallfollow_experiment::scenario::Scenario;
 /// How to run a sweep.
 #[derive(Debug, Clone, Copy)]
 pub struct SweepOptions {
-    /// Runs at a time (worker threads), >= 1.
+    /// Runs at a time (worker threads), >= 1; values above
+    /// [`max_parallelism`](crate::max_parallelism) are reduced to it.
     pub jobs: usize,
     /// The slice of the sweep to run.
     pub shard: Shard,
@@ -147,7 +149,7 @@ pub(crate) fn run_with(
 ) -> Result<SweepReport, SweepError> {
     let t0 = Instant::now();
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.jobs.max(1))
+        .num_threads(opts.jobs.clamp(1, crate::max_parallelism()))
         .thread_name(|i| format!("sweep-{i}"))
         .build()
         .map_err(|e| SweepError::Other(format!("cannot start {} worker threads: {e}", opts.jobs)))?;
@@ -163,7 +165,7 @@ pub(crate) fn run_with(
         params: spec.params.iter().map(|p| p.path.clone()).collect(),
         robots: spec.robots.clone(),
     };
-    prepare_dir(out, &manifest)?;
+    let _lock = prepare_dir(out, &manifest)?;
     for (_, message) in &invalid_points {
         progress.warn(&format!("invalid grid point, its runs are recorded as failed: {message}"));
     }
@@ -257,11 +259,20 @@ pub(crate) fn run_with(
     })
 }
 
-/// Creates `out`, checks that it holds this sweep and shard (or nothing yet) and
-/// writes the manifest.
-fn prepare_dir(out: &Path, manifest: &Manifest) -> Result<(), SweepError> {
+/// Creates `out`, locks it (so no other sweep writes into it; held until the
+/// returned lock is dropped), checks that it holds this sweep and shard (or nothing
+/// yet) and writes the manifest.
+fn prepare_dir(out: &Path, manifest: &Manifest) -> Result<DirLock, SweepError> {
     std::fs::create_dir_all(out).map_err(io_err(out))?;
+    let lock = DirLock::acquire(out)?;
+    // only now: the temporaries of a sweep that holds the lock are not stale
     wallfollow_fsio::remove_stale_temporaries(out);
+    check_dir(out, manifest)?;
+    Ok(lock)
+}
+
+/// Checks that `out` holds this sweep and shard (or nothing yet) and writes the manifest.
+fn check_dir(out: &Path, manifest: &Manifest) -> Result<(), SweepError> {
     match Manifest::read(out)? {
         Some(old) if old.fingerprint != manifest.fingerprint => Err(SweepError::OutDir {
             dir: out.to_path_buf(),

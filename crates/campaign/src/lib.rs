@@ -31,6 +31,10 @@
 //!   scenario order, then `convoy.*` and other groups; metrics sorted), then `error`;
 //! - `timing.csv`: host and seconds spent per run (kept out of results.csv so that
 //!   it is byte-identical on any machine);
+//! - `sweep.lock`: locked while a sweep writes into the directory, so that a
+//!   second sweep into it stops at once with an input error naming the holder's
+//!   pid (an advisory lock, released by the operating system however the holder
+//!   ends);
 //! - `runs/<id>/` with `--keep-runs`: each run's full outputs ([`wallfollow_experiment::run::run_to_dir`]).
 //!
 //! Killing a sweep at any moment leaves whole rows only; running it again skips the
@@ -40,6 +44,7 @@
 
 mod exec;
 pub mod journal;
+mod lock;
 mod merge;
 mod plot;
 pub mod slurm;
@@ -49,15 +54,25 @@ use std::path::PathBuf;
 
 pub use exec::{Progress, Quiet, SweepOptions, SweepReport, run_sweep};
 pub use journal::{Manifest, Record, Status};
+pub use lock::LOCK;
 pub use merge::{MergeReport, merge};
 pub use plot::{PlotRequest, plot};
 pub use spec::{Level, Param, RunPlan, Shard, Spec, replicate_seeds};
 
-use wallfollow_experiment::ErrorKind;
+use wallfollow_experiment::{ErrorKind, OneLine};
+
+/// The most threads a run, or jobs a sweep, uses: 4 × the cores the process may use
+/// (`std::thread::available_parallelism`), and at least 8. Results never depend on
+/// the count; beyond the cores more threads only cost time (a run with 1,024
+/// threads took 12.8 times as long), so larger requests are reduced to this.
+pub fn max_parallelism() -> usize {
+    (4 * std::thread::available_parallelism().map_or(1, usize::from)).max(8)
+}
 use wallfollow_experiment::scenario::ScenarioError;
 
 /// Why a sweep, a merge or a plot could not be done. [`SweepError::is_input`] tells
-/// input errors (the command line exits 2, nothing ran) from the rest.
+/// input errors (the command line exits 2, nothing ran) from the rest. The spec's
+/// text in a message is shown with its control characters escaped ([`OneLine`]).
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
     /// The spec file cannot be read.
@@ -70,7 +85,7 @@ pub enum SweepError {
     },
     /// The spec is malformed: TOML syntax, an unknown key, a value of the wrong type,
     /// an empty list of values, an unreadable base scenario...
-    #[error("{origin}{}: {key}: {message}", line_suffix(*line))]
+    #[error("{}{}: {}: {}", OneLine(origin), line_suffix(*line), OneLine(key), OneLine(message))]
     Spec {
         /// The spec file.
         origin: String,
@@ -83,7 +98,7 @@ pub enum SweepError {
     },
     /// The scenario of a grid point cannot be built: a dotted path that does not
     /// exist, a value of the wrong type, an invalid base scenario.
-    #[error("{origin}{}: {key}: {error}", line_suffix(*line))]
+    #[error("{}{}: {}: {error}", OneLine(origin), line_suffix(*line), OneLine(key))]
     Scenario {
         /// The spec file.
         origin: String,
@@ -96,7 +111,7 @@ pub enum SweepError {
         error: Box<ScenarioError>,
     },
     /// A `--shard` that is not `K/N` with `0 <= K < N`.
-    #[error("{origin}: --shard {text:?}: {message}")]
+    #[error("{}: --shard {text:?}: {message}", OneLine(origin))]
     Shard {
         /// The spec file.
         origin: String,

@@ -9,12 +9,14 @@ use anyhow::Context;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 use wallfollow_campaign::{self as sweep, SweepError};
-use wallfollow_experiment::ErrorKind;
 use wallfollow_experiment::report::paper::{run_paper_study, write_paper_report};
 use wallfollow_experiment::report::{ReportError, bench, compare, performance as perf};
-use wallfollow_experiment::run::{RunOptions, run_to_dir};
+use wallfollow_experiment::run::{RunOptions, run_to_dir_until};
 use wallfollow_experiment::scenario::{self, ScenarioError};
+use wallfollow_experiment::{ErrorKind, OneLine};
 
 mod progress;
 
@@ -44,7 +46,9 @@ Exit codes: 0 success, 2 invalid input (nothing is written), 1 other failures.";
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Simulate a scenario and write summary.json, trajectory.csv, detections.csv,
-    /// trajectory.svg and trajectory.png into the output directory.
+    /// trajectory.svg and trajectory.png into the output directory. SIGINT (Ctrl-C)
+    /// or SIGTERM stops the run within a step: it removes its temporary files,
+    /// leaves the directory as it was and exits 1 (a second signal exits at once).
     Run {
         /// The scenario file (TOML).
         scenario: PathBuf,
@@ -60,8 +64,10 @@ enum Command {
         /// `--set experiment.duration_s=30`. Repeatable, applied in order.
         #[arg(long = "set", value_name = "PATH=VALUE")]
         set: Vec<String>,
-        /// Threads for sensing and control (results are identical for any count).
-        #[arg(long, default_value_t = 1, value_name = "N")]
+        /// Threads for sensing and control (results are identical for any count);
+        /// at least 1, and more than 4 x the cores (at least 8) are reduced to that,
+        /// with a warning.
+        #[arg(long, default_value_t = 1, value_name = "N", value_parser = at_least_one)]
         threads: usize,
         /// Skip trajectory.csv and detections.csv.
         #[arg(long)]
@@ -111,8 +117,9 @@ enum Bench {
         /// Simulated time, s (control step 0.1 s).
         #[arg(long, default_value_t = 60.0)]
         sim_seconds: f64,
-        /// Threads for sensing and control.
-        #[arg(long, default_value_t = 1)]
+        /// Threads for sensing and control (at most 4 x the cores, at least 8, as
+        /// for `run`).
+        #[arg(long, default_value_t = 1, value_parser = at_least_one)]
         threads: usize,
         /// Every robot also emits and receives range & bearing messages (reflections on).
         #[arg(long)]
@@ -208,6 +215,41 @@ fn measure_swarm(case: &perf::SwarmCase) -> Result<perf::SwarmSample, perf::Perf
     })
 }
 
+/// A count of threads or jobs: a whole number >= 1 (clap names the flag in the error).
+fn at_least_one(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(0) => Err("must be at least 1".to_owned()),
+        Ok(n) => Ok(n),
+        Err(e) => Err(format!("not a whole number ({e})")),
+    }
+}
+
+/// `n` threads or jobs for `flag`, reduced to [`sweep::max_parallelism`] with a
+/// one-line warning on stderr when it asks for more (results do not depend on it).
+fn capped(flag: &str, n: usize) -> usize {
+    let cap = sweep::max_parallelism();
+    if n > cap {
+        eprintln!("warning: {flag} {n} is more than {cap} (4 x the cores, at least 8): using {cap}");
+        cap
+    } else {
+        n
+    }
+}
+
+/// A flag that the first SIGINT or SIGTERM sets (the run then stops at its next
+/// step, removes its temporary files and exits 1); a second one ends the process at
+/// once (exit 130), as the default action would.
+fn stop_on_signals() -> std::io::Result<Arc<AtomicBool>> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [SIGINT, SIGTERM] {
+        // registered first, so it sees the flag as it was before this signal
+        signal_hook::flag::register_conditional_shutdown(signal, 130, Arc::clone(&stop))?;
+        signal_hook::flag::register(signal, Arc::clone(&stop))?;
+    }
+    Ok(stop)
+}
+
 /// Input errors exit with 2, everything else with 1: the kind of the first library
 /// error in the chain (an error of the binary's own is a failure).
 fn exit_code(e: &anyhow::Error) -> u8 {
@@ -223,14 +265,35 @@ fn exit_code(e: &anyhow::Error) -> u8 {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return clap_exit(&e),
+    };
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            // one line whatever the messages hold (user text escaped, [`OneLine`])
+            eprintln!("error: {}", OneLine(&format!("{e:#}")));
             ExitCode::from(exit_code(&e))
         }
     }
+}
+
+/// `--help` and `--version` as clap prints them; a usage error as one line on
+/// stderr (clap's lines joined with "; ", user text escaped), exit code 2.
+fn clap_exit(e: &clap::Error) -> ExitCode {
+    use clap::error::ErrorKind as Clap;
+    if matches!(
+        e.kind(),
+        Clap::DisplayHelp | Clap::DisplayVersion | Clap::DisplayHelpOnMissingArgumentOrSubcommand
+    ) {
+        let _ = e.print();
+        return ExitCode::from(u8::try_from(e.exit_code()).unwrap_or(2));
+    }
+    let text = e.render().to_string();
+    let lines: Vec<&str> = text.lines().map(str::trim).filter(|l| !l.is_empty()).collect();
+    eprintln!("{}", OneLine(&lines.join("; ")));
+    ExitCode::from(2)
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -238,9 +301,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Run { scenario, out, seed, set, threads, no_logs, no_plots } => {
             let set = scenario::parse_overrides(&scenario, &set)?;
             let s = scenario::load(&scenario, &set, seed)?;
-            let opts = RunOptions { threads, logs: !no_logs, plots: !no_plots };
-            let result =
-                run_to_dir(&s, &out, opts).with_context(|| format!("running {}", scenario.display()))?;
+            let opts = RunOptions { threads: capped("--threads", threads), logs: !no_logs, plots: !no_plots };
+            let stop = stop_on_signals().context("cannot install the SIGINT/SIGTERM handlers")?;
+            let result = run_to_dir_until(&s, &out, opts, &stop)
+                .with_context(|| format!("running {}", scenario.display()))?;
             println!(
                 "{}: {} steps ({} s simulated at dt {} s); wrote {}",
                 s.name,
@@ -258,7 +322,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             if robots == 0 || !(sim_seconds.is_finite() && sim_seconds > 0.0) {
                 anyhow::bail!("--robots must be >= 1 and --sim-seconds > 0");
             }
-            let report = bench::swarm(robots, sim_seconds, threads, rab)?;
+            let report = bench::swarm(robots, sim_seconds, capped("--threads", threads), rab)?;
             println!("{}", serde_json::to_string(&report)?);
             Ok(())
         }
@@ -343,9 +407,10 @@ struct SweepArgs {
     /// already in its journal are skipped, so the same command resumes a killed sweep.
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
-    /// Runs at a time [default: all cores].
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..), conflicts_with = "slurm")]
-    jobs: Option<u32>,
+    /// Runs at a time [default: all cores]; at least 1, and more than 4 x the
+    /// cores (at least 8) are reduced to that, with a warning.
+    #[arg(long, value_name = "N", value_parser = at_least_one, conflicts_with = "slurm")]
+    jobs: Option<usize>,
     /// Run only slice K of N (the runs whose index mod N is K; K from 0, as
     /// $SLURM_ARRAY_TASK_ID); join the slices with `wallfollow merge`.
     #[arg(long, value_name = "K/N", conflicts_with = "slurm")]
@@ -430,7 +495,7 @@ fn sweep_command(a: SweepArgs) -> anyhow::Result<()> {
     let mut opts =
         sweep::SweepOptions { keep_runs: a.keep_runs, retry_failed: a.retry_failed, ..Default::default() };
     if let Some(j) = a.jobs {
-        opts.jobs = j as usize;
+        opts.jobs = capped("--jobs", j);
     }
     if let Some(text) = &a.shard {
         opts.shard = sweep::Shard::parse_for(text, &a.spec)?;

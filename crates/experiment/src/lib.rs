@@ -21,3 +21,36 @@ pub enum ErrorKind {
     /// Anything else (I/O, a run or a measurement that failed): exit code 1.
     Failure,
 }
+
+/// Text shown on one line: control characters (newlines, carriage returns, tabs,
+/// escapes...) as Rust escapes (`\n`, `\r`, `\t`, `\u{1b}`), everything else as it
+/// is. Error messages show user text (file names, `--set` overrides, names and
+/// values from a scenario) through it, so that every message is one line.
+#[derive(Debug, Clone, Copy)]
+pub struct OneLine<'a>(pub &'a str);
+
+impl std::fmt::Display for OneLine<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        use std::fmt::Write;
+        for c in self.0.chars() {
+            if c.is_control() {
+                write!(f, "{}", c.escape_debug())?;
+            } else {
+                f.write_char(c)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::OneLine;
+
+    #[test]
+    fn one_line_escapes_control_characters_only() {
+        assert_eq!(OneLine("a\nb\r\tc\u{1b}[0m").to_string(), "a\\nb\\r\\tc\\u{1b}[0m");
+        assert_eq!(OneLine("C:\\x \"q\" é ünïcode").to_string(), "C:\\x \"q\" é ünïcode");
+        assert_eq!(OneLine("").to_string(), "");
+    }
+}

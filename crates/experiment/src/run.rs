@@ -13,6 +13,7 @@ use std::collections::BTreeMap;
 use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use wallfollow_fsio::AtomicFile;
 use wallfollow_plot::{self as plot, PlotRobot, TrajectoryPlot};
 use wallfollow_sim::{BoxedController, Provenance, SimError, Simulation};
@@ -34,6 +35,17 @@ pub enum RunError {
     /// Drawing a plot failed.
     #[error("plot: {0}")]
     Plot(String),
+    /// The stop flag of [`run_to_dir_until`] was set (SIGINT or SIGTERM): the run
+    /// ended early and wrote nothing.
+    #[error(
+        "interrupted at step {step} of {steps}: no output written, the files of an earlier run left as they were"
+    )]
+    Interrupted {
+        /// Steps done when the flag was seen.
+        step: u64,
+        /// Steps of the whole run.
+        steps: u64,
+    },
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
@@ -295,10 +307,15 @@ pub fn provenance_name(p: &Provenance) -> &'static str {
 
 /// Runs a scenario in memory (no files): metrics and paths.
 pub fn simulate(s: &Scenario, threads: usize) -> Result<RunResult, RunError> {
-    run_inner(s, threads, None)
+    run_inner(s, threads, None, &AtomicBool::new(false))
 }
 
-fn run_inner(s: &Scenario, threads: usize, mut logs: Option<&mut Logs>) -> Result<RunResult, RunError> {
+fn run_inner(
+    s: &Scenario,
+    threads: usize,
+    mut logs: Option<&mut Logs>,
+    stop: &AtomicBool,
+) -> Result<RunResult, RunError> {
     let mut sim = build(s)?;
     sim.set_threads(threads);
     let roles = roles(s);
@@ -306,7 +323,10 @@ fn run_inner(s: &Scenario, threads: usize, mut logs: Option<&mut Logs>) -> Resul
     let names: Vec<String> = s.robots.iter().map(|r| r.name.clone()).collect();
     let mut paths: Vec<Vec<[f64; 2]>> = s.world.robots.iter().map(|r| vec![[r.pose.x, r.pose.y]]).collect();
     let steps = step_count(s);
-    for _ in 0..steps {
+    for step in 0..steps {
+        if stop.load(Ordering::Relaxed) {
+            return Err(RunError::Interrupted { step, steps });
+        }
         sim.step();
         metrics.observe(&sim);
         for (path, st) in paths.iter_mut().zip(sim.states()) {
@@ -383,9 +403,26 @@ fn render_trajectory_plots(s: &Scenario, result: &RunResult) -> Result<(String, 
 /// Runs a scenario and writes DIR/summary.json, DIR/trajectory.csv,
 /// DIR/detections.csv, DIR/trajectory.svg and DIR/trajectory.png.
 pub fn run_to_dir(s: &Scenario, out: &Path, opts: RunOptions) -> Result<RunResult, RunError> {
+    run_to_dir_until(s, out, opts, &AtomicBool::new(false))
+}
+
+/// [`run_to_dir`] that stops early once `stop` is set (by a signal handler, say):
+/// the flag is checked before every step and before each output is drawn and
+/// moved into place. A stopped run returns [`RunError::Interrupted`] having removed
+/// its temporary files, so `out` holds exactly what it held before.
+pub fn run_to_dir_until(
+    s: &Scenario,
+    out: &Path,
+    opts: RunOptions,
+    stop: &AtomicBool,
+) -> Result<RunResult, RunError> {
     fs::create_dir_all(out).map_err(io_err(out))?;
     let mut logs = if opts.logs { Some(Logs::create(out)?) } else { None };
-    let result = run_inner(s, opts.threads, logs.as_mut())?;
+    let result = run_inner(s, opts.threads, logs.as_mut(), stop)?;
+    let stopped = || {
+        stop.load(Ordering::Relaxed)
+            .then_some(RunError::Interrupted { step: result.steps, steps: result.steps })
+    };
     // every output whole in its temporary file before any replaces an old one
     let mut outputs: Vec<AtomicFile> = Vec::new();
     if let Some(l) = logs {
@@ -394,9 +431,16 @@ pub fn run_to_dir(s: &Scenario, out: &Path, opts: RunOptions) -> Result<RunResul
     let summary_path = out.join("summary.json");
     outputs.push(whole_file(&summary_path, result.summary.to_json().as_bytes())?);
     if opts.plots {
+        if let Some(e) = stopped() {
+            return Err(e);
+        }
         let (svg, png) = render_trajectory_plots(s, &result)?;
         outputs.push(whole_file(&out.join("trajectory.svg"), svg.as_bytes())?);
         outputs.push(whole_file(&out.join("trajectory.png"), &png)?);
+    }
+    // the last chance to stop: past it every output replaces its old file
+    if let Some(e) = stopped() {
+        return Err(e);
     }
     for f in outputs {
         let path = f.path().to_path_buf();

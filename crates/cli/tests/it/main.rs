@@ -11,4 +11,5 @@ mod determinism;
 mod help;
 mod outputs;
 mod overrides;
+mod robust;
 mod sweep;

@@ -3,6 +3,8 @@
 use std::fmt;
 use std::path::PathBuf;
 
+use crate::OneLine;
+
 /// Where a problem is in the input: a line of the scenario file, a `--set`
 /// override, or nowhere in particular (a default value, an absent table).
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -26,7 +28,7 @@ impl fmt::Display for Location {
         match self {
             Location::Line { line, column: None } => write!(f, ":{line}"),
             Location::Line { line, column: Some(c) } => write!(f, ":{line}:{c}"),
-            Location::Override(text) => write!(f, ": --set {text}"),
+            Location::Override(text) => write!(f, ": --set {}", OneLine(text)),
             Location::Unknown => Ok(()),
         }
     }
@@ -45,15 +47,15 @@ pub enum Problem {
     Value,
 }
 
-/// Why a scenario could not be loaded. Each displays as one line that starts with
-/// the file name, e.g.
+/// Why a scenario could not be loaded. Each displays as one line (user text with
+/// its control characters escaped, [`OneLine`]) that starts with the file name, e.g.
 /// `scenarios/x.toml:12: robots.follower.track.target: unknown robot "leadr" (robots are: leader, follower)`.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum ScenarioError {
     /// The file could not be read. The I/O error is part of the message (not a
     /// `source()`), so an error chain prints it once.
-    #[error("{}: cannot read the scenario file: {error}", path.display())]
+    #[error("{}: cannot read the scenario file: {error}", OneLine(&path.display().to_string()))]
     Io {
         /// The path given.
         path: PathBuf,
@@ -61,7 +63,7 @@ pub enum ScenarioError {
         error: std::io::Error,
     },
     /// The file is not valid TOML.
-    #[error("{origin}{location}: TOML syntax error: {message}")]
+    #[error("{}{location}: TOML syntax error: {}", OneLine(origin), OneLine(message))]
     Syntax {
         /// File name (or other origin) of the text.
         origin: String,
@@ -72,7 +74,7 @@ pub enum ScenarioError {
     },
     /// A `--set PATH=VALUE` override cannot be applied (unknown robot, a path
     /// through a value that is not a table, a malformed path).
-    #[error("{origin}: --set {text}: {message}")]
+    #[error("{}: --set {}: {}", OneLine(origin), OneLine(text), OneLine(message))]
     Override {
         /// File name of the scenario.
         origin: String,
@@ -85,7 +87,7 @@ pub enum ScenarioError {
     },
     /// A field is missing, unknown, of the wrong type, or has a value that is not
     /// allowed.
-    #[error("{origin}{location}: {field}: {message}")]
+    #[error("{}{location}: {}: {}", OneLine(origin), OneLine(field), OneLine(message))]
     Invalid {
         /// File name of the scenario.
         origin: String,

@@ -1,0 +1,241 @@
+//! Limits on what the user asks for (threads, jobs), one line per error whatever
+//! the input holds, one sweep per output folder, and a clean stop on SIGINT and
+//! SIGTERM (issue #12).
+
+use crate::common::{TempDir, assert_success, read, run_ok, shipped, snapshot, stderr, stdout, wallfollow};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// Exit 2 with exactly one line on stderr that contains every needle.
+#[track_caller]
+fn assert_one_line_exit_2(o: &Output, needles: &[&str]) {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "expected exit 2, got {:?}\nstderr: {err}", o.status.code());
+    assert_eq!(err.lines().count(), 1, "one line expected: {err:?}");
+    for n in needles {
+        assert!(err.contains(n), "{n:?} missing from: {err}");
+    }
+}
+
+/// A sweep spec over paper-fig4: `seeds` runs of `duration_s` each.
+fn spec(tmp: &TempDir, seeds: usize, duration_s: f64) -> std::path::PathBuf {
+    let text = format!(
+        "base = {:?}\nreplicates = {seeds}\n[set]\n\"experiment.duration_s\" = {duration_s:?}\n",
+        shipped("paper-fig4.toml").display().to_string()
+    );
+    tmp.write("spec.toml", &text)
+}
+
+#[test]
+fn zero_threads_or_jobs_exit_2_naming_the_flag() {
+    let tmp = TempDir::new("zero");
+    let out = tmp.join("out");
+    let fig4 = shipped("paper-fig4.toml");
+    for flag in ["--threads", "--threads=0"] {
+        let mut args =
+            vec!["run".to_owned(), fig4.display().to_string(), "--out".into(), out.display().to_string()];
+        args.extend(if flag.contains('=') {
+            vec![flag.to_owned()]
+        } else {
+            vec![flag.to_owned(), "0".to_owned()]
+        });
+        assert_one_line_exit_2(&wallfollow(&args), &["--threads", "at least 1"]);
+    }
+    assert_one_line_exit_2(
+        &wallfollow(["bench", "swarm", "--robots", "2", "--threads", "0"]),
+        &["--threads", "at least 1"],
+    );
+    let spec = spec(&tmp, 1, 0.5);
+    let o = wallfollow([
+        "sweep",
+        &spec.display().to_string(),
+        "--out",
+        &out.display().to_string(),
+        "--jobs",
+        "0",
+    ]);
+    assert_one_line_exit_2(&o, &["--jobs", "at least 1"]);
+    assert!(!out.exists(), "nothing is written on bad input");
+}
+
+#[test]
+fn huge_thread_and_job_counts_are_reduced_with_one_warning() {
+    let tmp = TempDir::new("huge");
+    let fig4 = shipped("paper-fig4.toml");
+    let short = ["--set", "experiment.duration_s=1", "--no-plots"];
+    let one = tmp.join("one");
+    run_ok(&fig4, &one, &[&short[..], &["--threads", "1"]].concat());
+    // 100,000 threads would not finish: the count is reduced before any starts
+    let many = tmp.join("many");
+    let o = run_ok(&fig4, &many, &[&short[..], &["--threads", "100000"]].concat());
+    let err = stderr(&o);
+    assert_eq!(err.lines().count(), 1, "one warning line: {err:?}");
+    assert!(err.starts_with("warning: --threads 100000 is more than ") && err.contains("using "), "{err}");
+    for f in ["summary.json", "trajectory.csv", "detections.csv"] {
+        assert_eq!(read(&one.join(f)), read(&many.join(f)), "{f}: --threads 1 vs 100000");
+    }
+
+    let spec = spec(&tmp, 2, 0.5);
+    let out = tmp.join("sweep");
+    let o = wallfollow([
+        "sweep",
+        &spec.display().to_string(),
+        "--out",
+        &out.display().to_string(),
+        "--jobs",
+        "5000",
+    ]);
+    assert_success(&o, "sweep --jobs 5000");
+    let err = stderr(&o);
+    assert!(err.contains("warning: --jobs 5000 is more than "), "{err}");
+    assert!(!stdout(&o).contains("5000 jobs"), "{}", stdout(&o));
+    let reference = tmp.join("sweep-1");
+    let o = wallfollow([
+        "sweep",
+        &spec.display().to_string(),
+        "--out",
+        &reference.display().to_string(),
+        "--jobs",
+        "1",
+    ]);
+    assert_success(&o, "sweep --jobs 1");
+    assert_eq!(read(&out.join("results.csv")), read(&reference.join("results.csv")), "--jobs 1 vs 5000");
+}
+
+#[test]
+fn user_text_with_newlines_stays_on_one_line() {
+    let tmp = TempDir::new("oneline");
+    let out = tmp.join("out");
+    let fig5 = shipped("paper-fig5.toml");
+    let run = |set: &str| {
+        wallfollow(["run", &fig5.display().to_string(), "--out", &out.display().to_string(), "--set", set])
+    };
+    // a TOML string whose value holds a newline, in a field that names a choice
+    assert_one_line_exit_2(&run("media.rab.range_noise=\"measured\\n\""), &["range_noise", "measured\\n"]);
+    // a robot renamed to a name with a newline: the follower's target is unknown and
+    // the message lists the robots
+    assert_one_line_exit_2(&run("robots.leader.name=\"lead\\ner\""), &["robots are:", "lead\\ner"]);
+    // the --set text itself holds a raw newline
+    assert_one_line_exit_2(&run("robots.nobody\n.x=1"), &["--set robots.nobody\\n.x=1"]);
+    // a usage error of the argument parser
+    let o = wallfollow([
+        "run",
+        &fig5.display().to_string(),
+        "--out",
+        &out.display().to_string(),
+        "--threads",
+        "x",
+    ]);
+    assert_one_line_exit_2(&o, &["--threads"]);
+    assert_one_line_exit_2(&wallfollow(["run", "--no-such-flag"]), &["--no-such-flag"]);
+    assert!(!out.exists(), "nothing is written on bad input");
+}
+
+/// Waits for `child` to exit, at most `limit`; kills it and fails if it does not.
+fn wait_for(child: &mut Child, limit: Duration, what: &str) -> Output {
+    let start = Instant::now();
+    while child.try_wait().expect("try_wait").is_none() {
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            panic!("{what}: still running after {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let mut err = String::new();
+    let mut out = String::new();
+    use std::io::Read;
+    if let Some(mut e) = child.stderr.take() {
+        let _ = e.read_to_string(&mut err);
+    }
+    if let Some(mut o) = child.stdout.take() {
+        let _ = o.read_to_string(&mut out);
+    }
+    Output { status: child.try_wait().unwrap().unwrap(), stdout: out.into_bytes(), stderr: err.into_bytes() }
+}
+
+/// Polls `ready` every 20 ms for at most `limit`.
+fn wait_until(limit: Duration, what: &str, mut ready: impl FnMut() -> bool) {
+    let start = Instant::now();
+    while !ready() {
+        assert!(start.elapsed() < limit, "{what}: not within {limit:?}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn spawn(args: &[&str]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_wallfollow"))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("cannot start the wallfollow binary")
+}
+
+#[test]
+fn a_second_sweep_into_a_folder_in_use_exits_2_at_once() {
+    let tmp = TempDir::new("lock");
+    // long enough to be running while the second sweep starts: it is killed below
+    let spec = spec(&tmp, 500, 20.0);
+    let out = tmp.join("out");
+    let (spec_s, out_s) = (spec.display().to_string(), out.display().to_string());
+    let mut first = spawn(&["sweep", &spec_s, "--out", &out_s, "--jobs", "1"]);
+    let pid = first.id().to_string();
+    let lock = out.join("sweep.lock");
+    wait_until(Duration::from_secs(60), "the first sweep takes the lock", || {
+        std::fs::read_to_string(&lock).is_ok_and(|t| t.trim() == pid)
+    });
+    let start = Instant::now();
+    let second = wallfollow(["sweep", &spec_s, "--out", &out_s, "--jobs", "1"]);
+    let waited = start.elapsed();
+    let still_running = first.try_wait().unwrap().is_none();
+    let _ = first.kill();
+    let _ = first.wait();
+    assert!(still_running, "the first sweep ended before the second was refused");
+    assert_one_line_exit_2(&second, &[&out_s, &format!("pid {pid}"), "sweep.lock"]);
+    assert!(waited < Duration::from_secs(30), "refused at once, not after {waited:?}");
+}
+
+#[test]
+fn sigterm_and_sigint_stop_a_run_and_leave_the_folder_as_it_was() {
+    let tmp = TempDir::new("signal");
+    let fig4 = shipped("paper-fig4.toml");
+    let out = tmp.join("out");
+    run_ok(&fig4, &out, &["--set", "experiment.duration_s=1"]);
+    let before = snapshot(&out);
+    let out_s = out.display().to_string();
+    for signal in ["TERM", "INT"] {
+        // hours of simulated time: it can only end by the signal
+        let mut child = spawn(&[
+            "run",
+            &fig4.display().to_string(),
+            "--out",
+            &out_s,
+            "--set",
+            "experiment.duration_s=36000",
+        ]);
+        let pid = child.id().to_string();
+        // mid-run: the streamed logs' temporary files exist
+        let mark = format!(".tmp-{pid}-");
+        let has_temporaries = || {
+            std::fs::read_dir(&out)
+                .unwrap()
+                .flatten()
+                .any(|e| e.file_name().to_string_lossy().contains(&mark))
+        };
+        wait_until(Duration::from_secs(60), "the run starts writing", has_temporaries);
+        std::thread::sleep(Duration::from_millis(200));
+        let kill = Command::new("kill").args([&format!("-{signal}"), &pid]).status().expect("kill");
+        assert!(kill.success(), "kill -{signal} {pid}");
+        let o = wait_for(&mut child, Duration::from_secs(30), &format!("SIG{signal}"));
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "SIG{signal}: exit code; stderr: {err}");
+        assert_eq!(err.lines().count(), 1, "SIG{signal}: one line: {err:?}");
+        assert!(err.contains("interrupted at step"), "SIG{signal}: {err}");
+        assert!(
+            snapshot(&out) == before,
+            "SIG{signal}: the folder changed: {:?}",
+            crate::common::names(&snapshot(&out))
+        );
+        assert!(!has_temporaries(), "SIG{signal}: temporary files left");
+    }
+}
