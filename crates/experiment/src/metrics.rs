@@ -388,7 +388,8 @@ pub fn corners(walls: &[WallSpec]) -> Vec<Corner> {
             let keep = match (prev, next) {
                 (Some(a), Some(c)) => {
                     let (u, v) = ((b - a).normalized(), (c - b).normalized());
-                    u.cross(v).atan2(u.dot(v)).abs() > 5f64.to_radians()
+                    // libm's atan2 (deterministic across machines, docs/model.md)
+                    wallfollow_control::math::atan2(u.cross(v), u.dot(v)).abs() > 5f64.to_radians()
                 }
                 _ => true,
             };

@@ -331,7 +331,9 @@ fn run_inner(
         metrics.observe(&sim);
         for (path, st) in paths.iter_mut().zip(sim.states()) {
             let last = path[path.len() - 1];
-            if (last[0] - st.pose.x).hypot(last[1] - st.pose.y) >= 1e-3 {
+            // sqrt is exact in IEEE 754; std's hypot is the platform's C library
+            let (dx, dy) = (last[0] - st.pose.x, last[1] - st.pose.y);
+            if (dx * dx + dy * dy).sqrt() >= 1e-3 {
                 path.push([st.pose.x, st.pose.y]);
             }
         }

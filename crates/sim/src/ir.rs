@@ -12,7 +12,6 @@ use crate::geometry::{Disc, Pose, Segment, Vec2, ray_circle};
 use crate::spec::IrParams;
 use crate::walls::Walls;
 use rand::Rng;
-use rand_distr::{Distribution, StandardNormal};
 
 /// A sensor's response at a distance ([`IrModel::response`]), raw units.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -149,7 +148,7 @@ impl IrModel {
                     Some(d) => self.response(d),
                     None => self.far,
                 };
-            let noise: f64 = StandardNormal.sample(rng);
+            let noise = crate::normal::standard_normal(rng);
             let v = (mean + noise * sigma * self.params.noise_scale).clamp(0.0, 4095.0);
             // round half up; v >= 0
             *o = (v + 0.5) as u16;

@@ -13,6 +13,7 @@ pub mod grid;
 pub mod ir;
 pub mod kinematics;
 pub mod math;
+pub mod normal;
 pub mod rab;
 pub mod simulation;
 pub mod spec;

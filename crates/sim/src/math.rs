@@ -4,13 +4,10 @@
 //! the platform's C library, whose last bits differ between libcs (glibc, musl,
 //! macOS); these do not.
 //!
-//! One exception remains on the simulation path: `rand_distr`'s `StandardNormal`
-//! (the noise) takes `exp` and `ln` from `num-traits`, which uses std's as soon as
-//! any crate of the build enables `num-traits/std` (the plotting crate does). They
-//! enter only the ziggurat's rare cases: the wedge test (`exp`; a last-bit
-//! difference changes its outcome only if a uniform draw falls within a few ulps
-//! of the boundary, about 1e-16 per test) and the tail beyond 3.65 sigma (`ln`,
-//! about 2.6e-4 of the draws), whose value can then differ in its last bit.
+//! The noise (standard normal draws) is the simulator's own ziggurat over these
+//! same libm functions ([`crate::normal`]), not `rand_distr`'s, whose `exp` and
+//! `ln` come from the platform's C library as soon as any crate of the build
+//! enables `num-traits/std`.
 //!
 //! `f64::sqrt`, `abs`, `floor`, `ceil`, `min`, `max` and the four operations are
 //! not here: IEEE 754 defines them exactly (correctly rounded), on every platform.

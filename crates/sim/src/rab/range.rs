@@ -8,7 +8,6 @@
 use crate::math::exp;
 use crate::spec::RangeNoise;
 use rand::Rng;
-use rand_distr::{Distribution, StandardNormal};
 
 /// One point of ARGoS's e-puck R&B received-power model, measured on real boards
 /// (epuck.md).
@@ -38,7 +37,7 @@ const MEASURED: [PowerAt; 9] = [
 /// Range estimate (m) of a message from another robot whose equivalent distance is
 /// `d_eq` (m), with the noise `noise`. Draws one standard normal from `rng`.
 pub(super) fn noisy_range<R: Rng + ?Sized>(noise: RangeNoise, d_eq: f64, rng: &mut R) -> f64 {
-    let z: f64 = StandardNormal.sample(rng);
+    let z = crate::normal::standard_normal(rng);
     match noise {
         RangeNoise::Inverse { sigma } => d_eq * exp(sigma * z),
         RangeNoise::Measured => {
@@ -63,7 +62,7 @@ pub(super) fn noisy_range<R: Rng + ?Sized>(noise: RangeNoise, d_eq: f64, rng: &m
 /// standard normal from `rng`.
 #[inline]
 pub(super) fn own_range<R: Rng + ?Sized>(d: f64, sigma: f64, rng: &mut R) -> f64 {
-    let z: f64 = StandardNormal.sample(rng);
+    let z = crate::normal::standard_normal(rng);
     d * exp(sigma * z)
 }
 

@@ -9,7 +9,6 @@ use crate::geometry::{Pose, Vec2};
 use crate::spec::RabParams;
 use crate::walls::Walls;
 use rand::Rng;
-use rand_distr::{Distribution, StandardNormal};
 use wallfollow_control::{RabReading, RobotId};
 
 /// The receiver's frame: its position and the rotation `robot_from_world`, computed
@@ -85,7 +84,7 @@ impl<const PRUNE: bool> Reception<'_, PRUNE> {
         rng: &mut R,
     ) -> Detection {
         let true_bearing = self.rx.bearing_to(apparent);
-        let zb: f64 = StandardNormal.sample(rng);
+        let zb = crate::normal::standard_normal(rng);
         let bearing = crate::math::wrap_angle(true_bearing + zb * self.params.bearing_noise_rad);
         Detection {
             reading: RabReading { bearing_rad: bearing, range_m: range_est, sender },
