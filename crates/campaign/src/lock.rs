@@ -40,9 +40,9 @@ impl DirLock {
                 let _ = file.read_to_string(&mut holder);
                 let holder = holder.trim();
                 let who = if !holder.is_empty() && holder.bytes().all(|b| b.is_ascii_digit()) {
-                    format!("another sweep (pid {holder})")
+                    format!("another sweep or merge (pid {holder})")
                 } else {
-                    "another sweep".to_owned()
+                    "another sweep or merge".to_owned()
                 };
                 return Err(SweepError::OutDir {
                     dir: dir.to_path_buf(),

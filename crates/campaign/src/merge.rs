@@ -5,6 +5,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use super::journal::{self, JOURNAL, Manifest, Record, Status};
+use super::lock::DirLock;
 use super::{SweepError, io_err};
 
 /// What a merge did.
@@ -35,8 +36,9 @@ fn some_ids<'a>(ids: impl Iterator<Item = &'a str>) -> String {
 /// # Errors
 /// [`SweepError::Merge`] (an input error) if an input is not a sweep directory,
 /// holds another sweep than the first, or if a run is missing from all inputs or
-/// present in two; [`SweepError::OutDir`] if `out` holds another sweep or is one of
-/// the inputs; else I/O. Nothing is written to `out` on error.
+/// present in two; [`SweepError::OutDir`] if `out` holds another sweep, is one of
+/// the inputs or is locked by a sweep or merge writing into it; else I/O. Nothing
+/// is written to `out` on error.
 pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeReport, SweepError> {
     let Some(first_dir) = inputs.first() else {
         return Err(SweepError::Merge("give at least one shard directory".to_owned()));
@@ -112,6 +114,8 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeReport, SweepError> 
     }
 
     std::fs::create_dir_all(out).map_err(io_err(out))?;
+    // no sweep or other merge writes into `out` meanwhile (held to the end)
+    let _lock = DirLock::acquire(out)?;
     wallfollow_fsio::remove_stale_temporaries(out);
     if let Some(old) = Manifest::read(out)?
         && old.fingerprint != manifest.fingerprint
