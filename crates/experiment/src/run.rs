@@ -7,7 +7,7 @@
 //! earlier one.
 
 use crate::metrics::{ConvoyMetrics, Metrics, RobotMetrics, Role};
-use crate::scenario::{ControllerSpec, Scenario};
+use crate::scenario::Scenario;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fs;
@@ -126,18 +126,9 @@ impl RunResult {
     }
 }
 
-/// How each robot is measured.
+/// How each robot is measured (its controller's [`crate::scenario::ControllerParams::role`]).
 pub fn roles(s: &Scenario) -> Vec<Role> {
-    s.robots
-        .iter()
-        .map(|r| match &r.controller {
-            ControllerSpec::WallFollow(p) => Role::WallFollower { distance_m: p.distance_m },
-            ControllerSpec::Track(p) => {
-                Role::Follower { target: p.follower().target as usize, distance_m: p.follower().distance_m }
-            }
-            _ => Role::Other,
-        })
-        .collect()
+    s.robots.iter().map(|r| r.controller.role()).collect()
 }
 
 /// Number of steps the scenario runs.

@@ -14,6 +14,14 @@
 //! [`wallfollow_sim::BodyParams`], [`wallfollow_sim::IrParams`] and
 //! [`wallfollow_sim::RabParams`].
 //!
+//! # Controller kinds
+//! What `controller = "<kind>"` means, and how its `[robots.<kind>]` table is
+//! validated, is a [`ControllerKind`] listed in a [`Registry`]. [`load`] and
+//! [`parse`] use [`Registry::builtin`] (`wall_follow`, `track`, `braitenberg`); a
+//! program with its own controller registers its kind with [`Registry::with`] and
+//! loads through [`Registry::load`] / [`Registry::parse`]
+//! (`crates/experiment/examples/custom_controller.rs`).
+//!
 //! # Overrides
 //! `--set PATH=VALUE` ([`Override`]) sets a field before the file is deserialised
 //! and validated. `robots.<name>.…` addresses the robot called `<name>`; a number
@@ -25,10 +33,12 @@
 //! or the `--set` that caused it) and the dotted field, e.g.
 //! `scenarios/x.toml:12: robots.follower.track.target: unknown robot "leadr" (robots are: leader, follower)`.
 
+mod builtin;
 mod error;
 mod locate;
 mod overrides;
 mod raw;
+mod registry;
 mod validate;
 
 #[cfg(test)]
@@ -38,14 +48,13 @@ use std::fmt;
 use std::path::Path;
 use std::str::FromStr;
 
-use wallfollow_control::{
-    Braitenberg, BraitenbergParams, Controller, FollowerParams, PathFollower, PathParams, PursuitFollower,
-    PursuitParams, WallFollow, WallFollowParams,
-};
-use wallfollow_sim::WorldSpec;
+use wallfollow_control::{BraitenbergParams, FollowerParams, PathParams, PursuitParams, WallFollowParams};
+use wallfollow_sim::{BoxedController, WorldSpec};
 
+use crate::metrics::Role;
 pub use error::{Location, Problem, ScenarioError};
 pub use overrides::apply_override;
+pub use registry::{ControllerKind, ControllerParams, CustomController, Registry, RobotContext};
 
 /// A validated scenario, ready to simulate.
 #[derive(Debug, Clone, PartialEq)]
@@ -81,7 +90,8 @@ pub struct RobotEntry {
     pub controller: ControllerSpec,
 }
 
-/// A robot's controller and its parameters.
+/// A robot's controller and its parameters: a built-in kind's, or any other
+/// registered kind's ([`ControllerSpec::custom`]).
 #[derive(Debug, Clone, PartialEq)]
 pub enum ControllerSpec {
     /// The leader's wall follower, eq. (4)-(7).
@@ -91,25 +101,39 @@ pub enum ControllerSpec {
     Track(FollowerSpec),
     /// Braitenberg obstacle avoidance (benchmark workload).
     Braitenberg(BraitenbergParams),
+    /// A kind registered by the program ([`Registry::with`]).
+    Custom(CustomController),
 }
 
 impl ControllerSpec {
-    /// A fresh controller (no derivative or search state).
-    pub fn build(&self) -> Box<dyn Controller + Send> {
+    /// The parameters, whatever the kind.
+    pub fn params(&self) -> &dyn ControllerParams {
         match self {
-            ControllerSpec::WallFollow(p) => Box::new(WallFollow::new(*p)),
-            ControllerSpec::Track(FollowerSpec::Pursuit(p)) => Box::new(PursuitFollower::new(*p)),
-            ControllerSpec::Track(FollowerSpec::Path(p)) => Box::new(PathFollower::new(*p)),
-            ControllerSpec::Braitenberg(p) => Box::new(Braitenberg::new(*p)),
+            ControllerSpec::WallFollow(p) => p,
+            ControllerSpec::Track(p) => p,
+            ControllerSpec::Braitenberg(p) => p,
+            ControllerSpec::Custom(c) => c.params(),
         }
     }
 
-    /// The `controller` name used in scenario files: `wall_follow`, `track` or `braitenberg`.
+    /// A fresh controller (no derivative or search state).
+    pub fn build(&self) -> BoxedController {
+        self.params().build()
+    }
+
+    /// How the run's metrics treat the robot.
+    pub fn role(&self) -> Role {
+        self.params().role()
+    }
+
+    /// The `controller` name used in scenario files: `wall_follow`, `track`,
+    /// `braitenberg` or a registered kind's name.
     pub fn kind(&self) -> &'static str {
         match self {
             ControllerSpec::WallFollow(_) => "wall_follow",
             ControllerSpec::Track(_) => "track",
             ControllerSpec::Braitenberg(_) => "braitenberg",
+            ControllerSpec::Custom(c) => c.kind(),
         }
     }
 }
@@ -198,25 +222,34 @@ pub fn parse_overrides(path: &Path, args: &[String]) -> Result<Vec<Override>, Sc
         .collect()
 }
 
-/// Reads, overrides and validates the scenario file at `path`. `seed`, if given,
-/// replaces `experiment.seed`.
+/// Reads, overrides and validates the scenario file at `path`, with the built-in
+/// controller kinds. `seed`, if given, replaces `experiment.seed`.
 ///
 /// # Errors
 /// [`ScenarioError::Io`] if the file cannot be read, else as [`parse`].
 pub fn load(path: &Path, overrides: &[Override], seed: Option<u64>) -> Result<Scenario, ScenarioError> {
-    let text =
-        std::fs::read_to_string(path).map_err(|error| ScenarioError::Io { path: path.to_owned(), error })?;
-    parse(&text, &path.display().to_string(), overrides, seed)
+    Registry::builtin().load(path, overrides, seed)
 }
 
 /// Parses scenario `text`, applies `overrides` in order, validates, and builds the
-/// scenario. `origin` (the file name) starts every error message; `seed`, if given,
-/// replaces `experiment.seed`.
+/// scenario, with the built-in controller kinds. `origin` (the file name) starts
+/// every error message; `seed`, if given, replaces `experiment.seed`.
 ///
 /// # Errors
 /// The first problem found, as one line: TOML syntax, an override that cannot be
 /// applied, an unknown field, a wrong type, or a value that is not allowed.
 pub fn parse(
+    text: &str,
+    origin: &str,
+    overrides: &[Override],
+    seed: Option<u64>,
+) -> Result<Scenario, ScenarioError> {
+    Registry::builtin().parse(text, origin, overrides, seed)
+}
+
+/// [`parse`] with the controller kinds of `registry`.
+fn parse_with(
+    registry: &Registry,
     text: &str,
     origin: &str,
     overrides: &[Override],
@@ -254,8 +287,9 @@ pub fn parse(
     let merged = doc.to_string();
     let names = locate::robot_names(doc.as_table());
     let ctx = locate::Context::new(origin, text, original.as_table(), &applied, names);
-    let raw: raw::RawScenario = toml::from_str(&merged).map_err(|e| deserialize_error(&ctx, &merged, &e))?;
-    validate::build(&ctx, raw, seed)
+    let raw: raw::RawScenario = raw::with_kinds(registry.names(), || toml::from_str(&merged))
+        .map_err(|e| deserialize_error(&ctx, &merged, &e))?;
+    validate::build(&ctx, raw, seed, &merged, registry)
 }
 
 /// Turns a deserialiser error (a span into the overridden text) into an error on

@@ -66,9 +66,10 @@ pub(crate) struct RawWall {
     pub(crate) closed: bool,
 }
 
-/// `[[robots]]`.
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// `[[robots]]`: the robot's own fields, and the controller tables
+/// (`[robots.<kind>]`) of the registered kinds, kept as TOML for their kind to
+/// deserialise. Any other field is an error, as with `deny_unknown_fields`.
+#[derive(Debug)]
 pub(crate) struct RawRobot {
     pub(crate) name: String,
     pub(crate) pose: Exact<3>,
@@ -76,9 +77,199 @@ pub(crate) struct RawRobot {
     pub(crate) motor_gain: Option<Exact<2>>,
     pub(crate) color: Option<String>,
     pub(crate) body: Option<RawBody>,
-    pub(crate) wall_follow: Option<RawWallFollow>,
-    pub(crate) track: Option<RawTrack>,
-    pub(crate) braitenberg: Option<RawBraitenberg>,
+    /// `(kind, table)` for each controller table present, in file order.
+    pub(crate) tables: Vec<(String, toml::Value)>,
+}
+
+impl RawRobot {
+    /// The table of controller kind `kind`, if present.
+    pub(crate) fn table(&self, kind: &str) -> Option<&toml::Value> {
+        self.tables.iter().find(|(k, _)| k == kind).map(|(_, v)| v)
+    }
+}
+
+/// A robot's own fields, in the order the unknown-field message lists them
+/// (the registered controller tables follow).
+pub(crate) const ROBOT_FIELDS: [&str; 6] = ["name", "pose", "controller", "motor_gain", "color", "body"];
+
+thread_local! {
+    /// The controller kinds' names while a scenario is deserialised ([`with_kinds`]).
+    static KINDS: std::cell::RefCell<Vec<&'static str>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Runs `f` (which deserialises a scenario) with `kinds` as the controller tables
+/// a robot may have.
+pub(crate) fn with_kinds<R>(kinds: Vec<&'static str>, f: impl FnOnce() -> R) -> R {
+    let before = KINDS.with(|k| k.replace(kinds));
+    let r = f();
+    KINDS.with(|k| k.replace(before));
+    r
+}
+
+/// A key of a `[[robots]]` table.
+enum RobotKey {
+    Field(usize),
+    Kind(String),
+}
+
+struct RobotKeySeed;
+
+impl<'de> serde::de::DeserializeSeed<'de> for RobotKeySeed {
+    type Value = RobotKey;
+    fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> Result<RobotKey, D::Error> {
+        d.deserialize_identifier(self)
+    }
+}
+
+impl serde::de::Visitor<'_> for RobotKeySeed {
+    type Value = RobotKey;
+    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("field identifier")
+    }
+    fn visit_str<E: serde::de::Error>(self, key: &str) -> Result<RobotKey, E> {
+        if let Some(i) = ROBOT_FIELDS.iter().position(|f| *f == key) {
+            return Ok(RobotKey::Field(i));
+        }
+        KINDS.with(|kinds| {
+            let kinds = kinds.borrow();
+            if kinds.contains(&key) {
+                return Ok(RobotKey::Kind(key.to_owned()));
+            }
+            // serde's own message for an unknown field
+            let all: Vec<String> =
+                ROBOT_FIELDS.iter().chain(kinds.iter()).map(|f| format!("`{f}`")).collect();
+            Err(E::custom(format_args!("unknown field `{key}`, expected one of {}", all.join(", "))))
+        })
+    }
+}
+
+struct RobotVisitor;
+
+impl<'de> serde::de::Visitor<'de> for RobotVisitor {
+    type Value = RawRobot;
+    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("struct RawRobot")
+    }
+    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<RawRobot, A::Error> {
+        use serde::de::Error as _;
+        let (mut name, mut pose, mut controller, mut motor_gain, mut color, mut body) =
+            (None, None, None, None, None, None);
+        let mut tables = Vec::new();
+        while let Some(key) = map.next_key_seed(RobotKeySeed)? {
+            match key {
+                RobotKey::Field(0) => name = Some(map.next_value()?),
+                RobotKey::Field(1) => pose = Some(map.next_value()?),
+                RobotKey::Field(2) => controller = Some(map.next_value()?),
+                RobotKey::Field(3) => motor_gain = map.next_value()?,
+                RobotKey::Field(4) => color = map.next_value()?,
+                RobotKey::Field(_) => body = map.next_value()?,
+                RobotKey::Kind(kind) => tables.push((kind, map.next_value()?)),
+            }
+        }
+        Ok(RawRobot {
+            name: name.ok_or_else(|| A::Error::missing_field("name"))?,
+            pose: pose.ok_or_else(|| A::Error::missing_field("pose"))?,
+            controller: controller.ok_or_else(|| A::Error::missing_field("controller"))?,
+            motor_gain,
+            color,
+            body,
+            tables,
+        })
+    }
+}
+
+impl<'de> Deserialize<'de> for RawRobot {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_struct("RawRobot", &ROBOT_FIELDS, RobotVisitor)
+    }
+}
+
+/// Deserialises table `kind` of robot `robot` (`robots[robot].<kind>`) of the
+/// scenario `text` as a `T`, `None` if absent; an error carries the span of the
+/// offending value in `text`. Nothing else of the file is checked.
+pub(crate) fn table_at<T: serde::de::DeserializeOwned>(
+    text: &str,
+    robot: usize,
+    kind: &str,
+) -> Result<Option<T>, toml::de::Error> {
+    use serde::de::{DeserializeSeed, IgnoredAny, MapAccess, SeqAccess, Visitor};
+    use std::marker::PhantomData;
+
+    struct Root<'k, T>(usize, &'k str, PhantomData<T>);
+    struct Robots<'k, T>(usize, &'k str, PhantomData<T>);
+    struct Robot<'k, T>(&'k str, PhantomData<T>);
+
+    impl<'de, T: serde::de::DeserializeOwned> Visitor<'de> for Root<'_, T> {
+        type Value = Option<T>;
+        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str("a scenario")
+        }
+        fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Option<T>, A::Error> {
+            let mut found = None;
+            while let Some(key) = map.next_key::<String>()? {
+                if key == "robots" {
+                    found = map.next_value_seed(Robots(self.0, self.1, PhantomData))?;
+                } else {
+                    map.next_value::<IgnoredAny>()?;
+                }
+            }
+            Ok(found)
+        }
+    }
+    impl<'de, T: serde::de::DeserializeOwned> DeserializeSeed<'de> for Robots<'_, T> {
+        type Value = Option<T>;
+        fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> Result<Option<T>, D::Error> {
+            d.deserialize_seq(self)
+        }
+    }
+    impl<'de, T: serde::de::DeserializeOwned> Visitor<'de> for Robots<'_, T> {
+        type Value = Option<T>;
+        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str("an array of robots")
+        }
+        fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Option<T>, A::Error> {
+            let mut found = None;
+            let mut i = 0;
+            loop {
+                if i == self.0 {
+                    match seq.next_element_seed(Robot(self.1, PhantomData))? {
+                        Some(t) => found = t,
+                        None => break,
+                    }
+                } else if seq.next_element::<IgnoredAny>()?.is_none() {
+                    break;
+                }
+                i += 1;
+            }
+            Ok(found)
+        }
+    }
+    impl<'de, T: serde::de::DeserializeOwned> DeserializeSeed<'de> for Robot<'_, T> {
+        type Value = Option<T>;
+        fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> Result<Option<T>, D::Error> {
+            d.deserialize_map(self)
+        }
+    }
+    impl<'de, T: serde::de::DeserializeOwned> Visitor<'de> for Robot<'_, T> {
+        type Value = Option<T>;
+        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str("a robot")
+        }
+        fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Option<T>, A::Error> {
+            let mut found = None;
+            while let Some(key) = map.next_key::<String>()? {
+                if key == self.0 {
+                    found = Some(map.next_value::<T>()?);
+                } else {
+                    map.next_value::<IgnoredAny>()?;
+                }
+            }
+            Ok(found)
+        }
+    }
+
+    let de = toml::de::Deserializer::parse(text)?;
+    serde::Deserializer::deserialize_map(de, Root::<T>(robot, kind, PhantomData))
 }
 
 /// `[robots.body]`.

@@ -5,13 +5,16 @@ use wallfollow_control::{
     AvoidParams, BraitenbergParams, FollowerParams, LostParams, MirrorFilter, PathParams, PursuitParams,
     RobotId, Side, WallFollowParams,
 };
+
+use crate::metrics::Role;
 use wallfollow_sim::{
     BodyParams, IrParams, Pose, RabParams, RangeNoise, RobotSpec, Segment, Vec2, WallSpec, WorldSpec,
 };
 
 use super::locate::{Context, FieldPath};
-use super::raw::{RawBody, RawRab, RawRobot, RawScenario, RawTrack, RawWallFollow};
-use super::{ControllerSpec, FollowerSpec, RobotEntry, Scenario, ScenarioError};
+use super::raw::{RawBody, RawBraitenberg, RawRab, RawRobot, RawScenario, RawTrack, RawWallFollow};
+use super::registry::{Registry, RobotContext};
+use super::{FollowerSpec, RobotEntry, Scenario, ScenarioError};
 
 type Result<T> = std::result::Result<T, ScenarioError>;
 
@@ -20,9 +23,6 @@ pub(crate) const DEFAULT_DT_S: f64 = 0.032;
 
 /// Highest raw IR value (12-bit ADC).
 const IR_MAX: i64 = 4095;
-
-/// The controller names a file may use.
-const CONTROLLERS: [&str; 3] = ["wall_follow", "track", "braitenberg"];
 
 /// Colour names accepted for `color` (CSS values).
 pub(crate) const COLORS: [(&str, [u8; 3]); 18] = [
@@ -46,7 +46,7 @@ pub(crate) const COLORS: [(&str, [u8; 3]); 18] = [
     ("maroon", [0x80, 0x00, 0x00]),
 ];
 
-fn positive(ctx: &Context<'_>, path: &FieldPath, v: f64) -> Result<f64> {
+pub(crate) fn positive(ctx: &Context<'_>, path: &FieldPath, v: f64) -> Result<f64> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
@@ -54,7 +54,7 @@ fn positive(ctx: &Context<'_>, path: &FieldPath, v: f64) -> Result<f64> {
     }
 }
 
-fn non_negative(ctx: &Context<'_>, path: &FieldPath, v: f64) -> Result<f64> {
+pub(crate) fn non_negative(ctx: &Context<'_>, path: &FieldPath, v: f64) -> Result<f64> {
     if v.is_finite() && v >= 0.0 {
         Ok(v)
     } else {
@@ -62,12 +62,12 @@ fn non_negative(ctx: &Context<'_>, path: &FieldPath, v: f64) -> Result<f64> {
     }
 }
 
-fn finite(ctx: &Context<'_>, path: &FieldPath, v: f64) -> Result<f64> {
+pub(crate) fn finite(ctx: &Context<'_>, path: &FieldPath, v: f64) -> Result<f64> {
     if v.is_finite() { Ok(v) } else { Err(ctx.error(path, format!("must be a finite number, got {v}"))) }
 }
 
 /// `v` checked by `check` if given, else `default`.
-fn opt(
+pub(crate) fn opt(
     ctx: &Context<'_>,
     path: &FieldPath,
     v: Option<f64>,
@@ -100,7 +100,7 @@ fn integer(
 }
 
 /// `name` if it is one of `allowed`, else an error listing them.
-fn one_of<'n>(
+pub(crate) fn one_of<'n>(
     ctx: &Context<'_>,
     path: &FieldPath,
     what: &str,
@@ -142,9 +142,24 @@ fn fmt_point(p: &[f64]) -> String {
 }
 
 /// Checks everything and builds the scenario. `seed`, if given, replaces
-/// `experiment.seed` (which must still be valid).
-pub(crate) fn build(ctx: &Context<'_>, raw: RawScenario, seed: Option<u64>) -> Result<Scenario> {
+/// `experiment.seed` (which must still be valid). `merged` is the text `raw` was
+/// deserialised from; `registry` holds the controller kinds.
+pub(crate) fn build(
+    ctx: &Context<'_>,
+    raw: RawScenario,
+    seed: Option<u64>,
+    merged: &str,
+    registry: &Registry,
+) -> Result<Scenario> {
     let root = FieldPath::root();
+    // the controller tables deserialise (types, unknown fields) before any other check
+    for (i, r) in raw.robots.iter().flatten().enumerate() {
+        for (kind, value) in &r.tables {
+            if let Some(k) = registry.get(kind) {
+                k.check_table(merged, i, value).map_err(|e| super::deserialize_error(ctx, merged, &e))?;
+            }
+        }
+    }
     if raw.name.trim().is_empty() {
         return Err(ctx.error(&root.k("name"), "must not be empty"));
     }
@@ -233,12 +248,13 @@ pub(crate) fn build(ctx: &Context<'_>, raw: RawScenario, seed: Option<u64>) -> R
     let mut entries = Vec::with_capacity(raw_robots.len());
     let mut targets: Vec<Option<usize>> = Vec::with_capacity(raw_robots.len());
     for (i, r) in raw_robots.iter().enumerate() {
-        let (spec, entry, target) = robot(ctx, &rp.i(i), r, &names)?;
+        let (spec, entry, target) = robot(ctx, &rp.i(i), r, &names, merged, registry)?;
         specs.push(spec);
         entries.push(entry);
         targets.push(target);
     }
-    check_cycles(ctx, &rp, &names, &targets)?;
+    let kinds: Vec<&str> = entries.iter().map(|e| e.controller.kind()).collect();
+    check_cycles(ctx, &rp, &names, &kinds, &targets)?;
     check_overlaps(ctx, &root, &walls, &specs)?;
 
     // [sensors.ir]
@@ -287,6 +303,8 @@ fn robot(
     p: &FieldPath,
     r: &RawRobot,
     names: &[&str],
+    merged: &str,
+    registry: &Registry,
 ) -> Result<(RobotSpec, RobotEntry, Option<usize>)> {
     if !r.pose.iter().all(|v| v.is_finite()) {
         return Err(
@@ -303,14 +321,10 @@ fn robot(
     let color = r.color.as_deref().map(|c| parse_color(ctx, &p.k("color"), c)).transpose()?;
     let body = body(ctx, &p.k("body"), r.body.as_ref().unwrap_or(&RawBody::default()))?;
 
-    let kind = one_of(ctx, &p.k("controller"), "controller", &r.controller, &CONTROLLERS)?;
-    let tables = [
-        ("wall_follow", r.wall_follow.is_some()),
-        ("track", r.track.is_some()),
-        ("braitenberg", r.braitenberg.is_some()),
-    ];
-    for (table, present) in tables {
-        if present && table != kind {
+    let kinds = registry.names();
+    let kind = one_of(ctx, &p.k("controller"), "controller", &r.controller, &kinds)?;
+    for table in kinds.iter().filter(|t| r.table(t).is_some()) {
+        if *table != kind {
             return Err(ctx.error(
                 &p.k(table),
                 format!(
@@ -320,42 +334,23 @@ fn robot(
             ));
         }
     }
-    let mut target = None;
-    let controller = match kind {
-        "wall_follow" => {
-            let default = RawWallFollow::default();
-            let raw = r.wall_follow.as_ref().unwrap_or(&default);
-            ControllerSpec::WallFollow(wall_follow(ctx, &p.k("wall_follow"), raw, &body)?)
-        }
-        "track" => {
-            let tp = p.k("track");
-            let Some(raw) = r.track.as_ref() else {
-                return Err(ctx.error(
-                    &tp,
-                    "controller = \"track\" needs a [robots.track] table with target = \"<robot name>\"",
-                ));
-            };
-            let (params, t) = track(ctx, &tp, raw, &body, p, names)?;
-            target = Some(t);
-            ControllerSpec::Track(params)
-        }
-        _ => {
-            let bp = p.k("braitenberg");
-            let d = BraitenbergParams::default();
-            let raw = r.braitenberg.as_ref();
-            ControllerSpec::Braitenberg(BraitenbergParams {
-                bias: opt(ctx, &bp.k("bias"), raw.and_then(|b| b.bias), d.bias, finite)?,
-                max_speed_m_s: opt(
-                    ctx,
-                    &bp.k("max_speed_m_s"),
-                    raw.and_then(|b| b.max_speed_m_s),
-                    d.max_speed_m_s,
-                    positive,
-                )?,
-                wheel_radius_m: body.wheel_radius_m,
-                ..d
-            })
-        }
+    let rc = RobotContext {
+        ctx,
+        robot: p.clone(),
+        table: p.k(kind),
+        body: &body,
+        names,
+        index: robot_index(p).unwrap_or_default(),
+        kind,
+        merged,
+    };
+    let controller = match registry.get(kind) {
+        Some(k) => k.configure(r.table(kind), &rc)?,
+        None => return Err(ctx.error(&p.k("controller"), format!("unknown controller \"{kind}\""))),
+    };
+    let target = match controller.role() {
+        Role::Follower { target, .. } => Some(target),
+        _ => None,
     };
     let spec = RobotSpec {
         name: r.name.clone(),
@@ -366,7 +361,7 @@ fn robot(
     Ok((spec, RobotEntry { name: r.name.clone(), color, controller }, target))
 }
 
-fn wall_follow(
+pub(crate) fn wall_follow(
     ctx: &Context<'_>,
     p: &FieldPath,
     raw: &RawWallFollow,
@@ -403,7 +398,7 @@ fn wall_follow(
 }
 
 /// The follower's parameters and the index of its target.
-fn track(
+pub(crate) fn track(
     ctx: &Context<'_>,
     p: &FieldPath,
     raw: &RawTrack,
@@ -498,6 +493,28 @@ fn track(
     Ok((params, target))
 }
 
+/// The Braitenberg controller's parameters (`raw`: its table, if any).
+pub(crate) fn braitenberg(
+    ctx: &Context<'_>,
+    bp: &FieldPath,
+    raw: Option<&RawBraitenberg>,
+    body: &BodyParams,
+) -> Result<BraitenbergParams> {
+    let d = BraitenbergParams::default();
+    Ok(BraitenbergParams {
+        bias: opt(ctx, &bp.k("bias"), raw.and_then(|b| b.bias), d.bias, finite)?,
+        max_speed_m_s: opt(
+            ctx,
+            &bp.k("max_speed_m_s"),
+            raw.and_then(|b| b.max_speed_m_s),
+            d.max_speed_m_s,
+            positive,
+        )?,
+        wheel_radius_m: body.wheel_radius_m,
+        ..d
+    })
+}
+
 fn robot_index(p: &FieldPath) -> Option<usize> {
     match p.0.last() {
         Some(super::locate::Seg::Index(i)) => Some(*i),
@@ -505,8 +522,15 @@ fn robot_index(p: &FieldPath) -> Option<usize> {
     }
 }
 
-/// Every chain of followers must end at a robot that is not a follower.
-fn check_cycles(ctx: &Context<'_>, rp: &FieldPath, names: &[&str], targets: &[Option<usize>]) -> Result<()> {
+/// Every chain of followers must end at a robot that is not a follower. `kinds`:
+/// each robot's controller kind (whose table holds its `target`).
+fn check_cycles(
+    ctx: &Context<'_>,
+    rp: &FieldPath,
+    names: &[&str],
+    kinds: &[&str],
+    targets: &[Option<usize>],
+) -> Result<()> {
     for (i, first) in targets.iter().enumerate() {
         let Some(mut j) = *first else { continue };
         let mut chain = vec![i];
@@ -514,7 +538,7 @@ fn check_cycles(ctx: &Context<'_>, rp: &FieldPath, names: &[&str], targets: &[Op
             if let Some(pos) = chain.iter().position(|&c| c == j) {
                 let cycle: Vec<&str> = chain[pos..].iter().chain([&j]).map(|&c| names[c]).collect();
                 return Err(ctx.error(
-                    &rp.i(chain[pos]).k("track").k("target"),
+                    &rp.i(chain[pos]).k(kinds[chain[pos]]).k("target"),
                     format!(
                         "robots follow each other in a cycle ({}): a chain of followers must end at a \
                          robot whose controller is not \"track\"",
