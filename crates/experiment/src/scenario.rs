@@ -20,7 +20,7 @@
 //! [`parse`] use [`Registry::builtin`] (`wall_follow`, `track`, `braitenberg`); a
 //! program with its own controller registers its kind with [`Registry::with`] and
 //! loads through [`Registry::load`] / [`Registry::parse`]
-//! (`crates/experiment/examples/custom_controller.rs`).
+//! (`crates/experiment/examples/register_controller.rs`).
 //!
 //! # Overrides
 //! `--set PATH=VALUE` ([`Override`]) sets a field before the file is deserialised

@@ -9,7 +9,7 @@
 //! `wall_follow`, `track` and `braitenberg` (`builtin.rs`), and a program using the
 //! library adds its own with [`Registry::with`], then loads scenarios through
 //! [`Registry::load`] or [`Registry::parse`]. Adding a controller is thus its
-//! module plus one registration; `crates/experiment/examples/custom_controller.rs`
+//! module plus one registration; `crates/experiment/examples/register_controller.rs`
 //! is a worked example.
 
 use std::fmt;

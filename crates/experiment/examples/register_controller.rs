@@ -4,7 +4,7 @@
 //! controllers, and logging its own modes (`cruising`, `bouncing`) through
 //! `Mode::Custom`.
 //!
-//!     cargo run -p wallfollow-experiment --example custom_controller
+//!     cargo run -p wallfollow-experiment --example register_controller
 //!
 //! It exits non-zero if the scenario is not validated, if the robot never bounces,
 //! if it touches a wall, or if a bad `[robots.bouncer]` value is not reported on
@@ -135,7 +135,7 @@ fn main() -> ExitCode {
     match demo() {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("custom_controller: {e}");
+            eprintln!("register_controller: {e}");
             ExitCode::FAILURE
         }
     }
