@@ -15,11 +15,24 @@ pub struct AvoidParams {
     pub forward_rad_s: f64,
     /// Half the wheel speed difference while avoiding, rad/s (default 3.0).
     pub turn_rad_s: f64,
+    /// Path follower's safety layer only (gated tracker): a robot other than the
+    /// target received nearer than this, m (default 0.15) ...
+    pub robot_beside_range_m: f64,
+    /// ... within this of a side or diagonal sensor's bearing, rad (default 0.6), is
+    /// what that sensor sees, and that sensor's reading is not an obstacle
+    /// ([`without_robots_beside`]).
+    pub robot_beside_bearing_rad: f64,
 }
 
 impl Default for AvoidParams {
     fn default() -> Self {
-        AvoidParams { ir_threshold: 150, forward_rad_s: 0.5, turn_rad_s: 3.0 }
+        AvoidParams {
+            ir_threshold: 150,
+            forward_rad_s: 0.5,
+            turn_rad_s: 3.0,
+            robot_beside_range_m: 0.15,
+            robot_beside_bearing_rad: 0.6,
+        }
     }
 }
 
@@ -57,14 +70,10 @@ pub fn turn_away(a: Avoid, forward_rad_s: f64, turn_rad_s: f64, max_wheel_rad_s:
     saturate(forward_rad_s - t, forward_rad_s + t, max_wheel_rad_s)
 }
 
-/// A robot received nearer than this, m, ...
-const ROBOT_BESIDE_RANGE_M: f64 = 0.15;
-/// ... within this of a sensor's bearing, rad, is what that sensor sees.
-const ROBOT_BESIDE_BEARING_RAD: f64 = 0.6;
-
 /// The IR readings with the side and diagonal sensors (ps1, ps2, ps5, ps6) that face
-/// a robot other than `target` and `self_id`, received closer than 15 cm over
-/// range & bearing, set to 0 (the path follower's safety layer: such a robot beside
+/// a robot other than `target` and `self_id`, received closer than
+/// [`AvoidParams::robot_beside_range_m`] (15 cm) over range & bearing within
+/// [`AvoidParams::robot_beside_bearing_rad`] of the sensor's bearing, set to 0 (the path follower's safety layer: such a robot beside
 /// or behind, the next one in a convoy, is not in the way of a robot driving on;
 /// counted as an obstacle, it kept a convoy robot turning on the spot, each turn
 /// bringing it into another sensor).
@@ -73,14 +82,16 @@ pub fn without_robots_beside(
     rab: &[RabReading],
     target: RobotId,
     self_id: RobotId,
+    params: &AvoidParams,
 ) -> [u16; IR_COUNT] {
     let mut ir = *ir_raw;
     for k in [1, 2, 5, 6] {
         let faces_robot = rab.iter().any(|d| {
             d.sender != target
                 && d.sender != self_id
-                && d.range_m < ROBOT_BESIDE_RANGE_M
-                && crate::math::wrap_angle(d.bearing_rad - IR_ANGLES_RAD[k]).abs() < ROBOT_BESIDE_BEARING_RAD
+                && d.range_m < params.robot_beside_range_m
+                && crate::math::wrap_angle(d.bearing_rad - IR_ANGLES_RAD[k]).abs()
+                    < params.robot_beside_bearing_rad
         });
         if faces_robot {
             ir[k] = 0;
@@ -113,11 +124,11 @@ mod tests {
     fn a_robot_beside_blinds_only_the_sensor_facing_it() {
         let ir = [400u16; 8];
         let beside = RabReading { bearing_rad: -1.5, range_m: 0.08, sender: 2 };
-        let out = without_robots_beside(&ir, &[beside], 0, 1);
+        let out = without_robots_beside(&ir, &[beside], 0, 1, &AvoidParams::default());
         assert_eq!(out, [400, 400, 0, 400, 400, 400, 400, 400]);
         // the target itself and far robots are obstacles as usual
         let target = RabReading { sender: 0, ..beside };
         let far = RabReading { range_m: 0.3, ..beside };
-        assert_eq!(without_robots_beside(&ir, &[target, far], 0, 1), ir);
+        assert_eq!(without_robots_beside(&ir, &[target, far], 0, 1, &AvoidParams::default()), ir);
     }
 }

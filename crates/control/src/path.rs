@@ -8,7 +8,9 @@
 use crate::kinematics::OdomPose;
 use crate::math::sqrt;
 
-/// Most points a trail keeps (oldest dropped first).
+/// Most points a trail keeps (oldest dropped first). A constant, not a parameter:
+/// it sizes the trail's fixed array (the control crate is no_std without an
+/// allocator); at the path follower's 1 cm spacing it holds 2.56 m of path.
 pub const TRAIL_CAPACITY: usize = 256;
 
 /// Where a point projects on a [`Trail`] ([`Trail::project`]).

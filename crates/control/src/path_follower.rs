@@ -40,6 +40,30 @@ pub struct PathParams {
     /// estimate, which uses the detections of that interval; 0 remembers the
     /// filtered estimate at once.
     pub smoothing_s: f64,
+    /// With the gated tracker, the follower yields to (waits for) an IR obstacle that
+    /// is its own target estimated closer than `D` plus this, m (default 0.02) ...
+    pub yield_margin_m: f64,
+    /// ... and within this bearing of straight ahead, rad (default 1.2: the front
+    /// sensors' field).
+    pub yield_bearing_rad: f64,
+    /// Longest wait for a target seen as an obstacle before avoiding it anyway, s
+    /// (default 1.0).
+    pub yield_max_s: f64,
+    /// While waiting, the follower backs away from its target when the target comes
+    /// nearer faster than this, m/s (default 0.02) ...
+    pub back_off_closing_m_s: f64,
+    /// ... at this speed, m/s (default 0.03), if its rear IR sensors (ps3, ps4) see
+    /// nothing.
+    pub back_off_speed_m_s: f64,
+    /// While avoiding, the follower keeps turning to the side it chose for at most
+    /// this, rad (default pi/2, a quarter turn); then the stronger side again.
+    pub avoid_turn_budget_rad: f64,
+    /// Corner-aware look-ahead: the goal is the farthest point, up to `lookahead_m`
+    /// along the trail, whose chord from the follower's projection keeps the trail
+    /// within this, m (default 0.003) ...
+    pub corner_tol_m: f64,
+    /// ... but at least this far along, m (default 0.015).
+    pub corner_min_m: f64,
 }
 
 impl Default for PathParams {
@@ -51,34 +75,22 @@ impl Default for PathParams {
             turn_gain: 4.0,
             feed_forward: 0.5,
             smoothing_s: 0.64,
+            yield_margin_m: 0.02,
+            yield_bearing_rad: 1.2,
+            yield_max_s: 1.0,
+            back_off_closing_m_s: 0.02,
+            back_off_speed_m_s: 0.03,
+            avoid_turn_budget_rad: core::f64::consts::FRAC_PI_2,
+            corner_tol_m: 0.003,
+            corner_min_m: 0.015,
         }
     }
 }
 
-/// A path follower yields to (waits for) an IR obstacle that is its own target: the
-/// target estimated closer than `D` plus this, m ...
-const YIELD_MARGIN_M: f64 = 0.02;
-/// ... and within this bearing of straight ahead, rad (the front sensors' field).
-const YIELD_BEARING_RAD: f64 = 1.2;
-/// Longest wait for a target seen as an obstacle before avoiding it anyway, s.
-const YIELD_MAX_S: f64 = 1.0;
-
-/// A path follower waiting for its target backs away from it when the target comes
-/// nearer faster than this, m/s, ...
-const BACK_OFF_CLOSING_M_S: f64 = 0.02;
-/// ... at this speed, m/s, if its rear IR sensors (ps3, ps4) see nothing.
-const BACK_OFF_SPEED_M_S: f64 = 0.03;
-
-/// A path follower keeps turning to the side it chose for at most this, rad.
-const AVOID_TURN_BUDGET_RAD: f64 = core::f64::consts::FRAC_PI_2;
-
-/// The look-ahead point is the farthest, up to `lookahead_m` along the trail, whose
-/// chord from the follower's projection keeps the trail within this, m ...
-const CORNER_TOL_M: f64 = 0.003;
-/// ... but at least this far along, m.
-const CORNER_MIN_M: f64 = 0.015;
-
-/// Spacing of the points a path follower remembers, m.
+/// Spacing of the points a path follower remembers, m. A constant, not a parameter:
+/// with [`crate::path::TRAIL_CAPACITY`] points it sets how much path the fixed-size
+/// trail holds (2.56 m, more than the look-ahead and spacing need), and the trail's
+/// storage is sized for it.
 const TRAIL_STEP_M: f64 = 0.01;
 
 /// The side a path follower turns to while avoiding, and its heading when it chose it.
@@ -226,7 +238,7 @@ impl PathFollower {
                 // lets mirror images through, and each of their jumps would read as
                 // a corner
                 let goal = if self.safety() {
-                    self.trail.ahead_straight(k, c, p.lookahead_m, CORNER_MIN_M, CORNER_TOL_M)
+                    self.trail.ahead_straight(k, c, p.lookahead_m, p.corner_min_m, p.corner_tol_m)
                 } else {
                     self.trail.ahead(k, c, p.lookahead_m)
                 };
@@ -263,10 +275,11 @@ impl PathFollower {
 
     /// The safety layer's avoidance (module docs), or `None` with no obstacle.
     fn avoid(&mut self, readings: &Readings<'_>, seen: Option<&Sighting>) -> Option<Decision> {
-        let f = self.params.follower;
+        let p = self.params;
+        let f = p.follower;
         let safety = self.safety();
         let ir = if safety {
-            without_robots_beside(&readings.ir_raw, readings.rab, f.target, readings.self_id)
+            without_robots_beside(&readings.ir_raw, readings.rab, f.target, readings.self_id, &f.avoid)
         } else {
             readings.ir_raw
         };
@@ -277,17 +290,17 @@ impl PathFollower {
         // follower standing in its leader's way)
         if safety
             && let Some(s) = seen
-            && s.range_m < f.distance_m + YIELD_MARGIN_M
-            && s.bearing_rad.abs() < YIELD_BEARING_RAD
-            && self.yield_s < YIELD_MAX_S
+            && s.range_m < f.distance_m + p.yield_margin_m
+            && s.bearing_rad.abs() < p.yield_bearing_rad
+            && self.yield_s < p.yield_max_s
         {
             self.yield_s += readings.dt_s;
             self.core.last_command = None;
             let rear_clear = readings.ir_raw[3].max(readings.ir_raw[4]) <= f.avoid.ir_threshold;
-            let back = if rear_clear && self.closing_speed() > BACK_OFF_CLOSING_M_S {
+            let back = if rear_clear && self.closing_speed() > p.back_off_closing_m_s {
                 // it comes toward the follower (turning back, or out of an acute
                 // corner whose exit passes near its entry): give way, straight back
-                -BACK_OFF_SPEED_M_S / f.wheel_radius_m
+                -p.back_off_speed_m_s / f.wheel_radius_m
             } else {
                 0.0
             };
@@ -304,7 +317,7 @@ impl PathFollower {
             // that turned round would face the one following it)
             let theta = self.core.odom.theta;
             let chosen = *self.avoiding.get_or_insert(AvoidSide { side: a, since_theta: theta });
-            if wrap_angle(theta - chosen.since_theta).abs() > AVOID_TURN_BUDGET_RAD {
+            if wrap_angle(theta - chosen.since_theta).abs() > p.avoid_turn_budget_rad {
                 self.avoiding = Some(AvoidSide { side: a, since_theta: theta });
                 a
             } else {

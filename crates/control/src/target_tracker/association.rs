@@ -17,17 +17,10 @@ pub(super) const MANOEUVRE_ACCEL_SCALE: f64 = 4.0;
 /// Weight of the newest bearing innovation in the smoothed one (about 3 periods).
 pub(super) const MANOEUVRE_GAIN: f64 = 0.3;
 
-/// An own return along the target's bearing nearer than the target's estimated
-/// range plus this is taken for the target's body, m (a wall behind the target is
-/// at least a body diameter farther).
-const BODY_RETURN_MARGIN_M: f64 = 0.04;
-
-/// Most wall returns considered for mirror prediction.
+/// Most wall returns considered for mirror prediction. A constant, not a parameter:
+/// it sizes a fixed array on the stack (no allocator), and the e-puck's eight IR
+/// sensors' worth of walls is already more than a period's own returns show.
 const MAX_WALLS: usize = 8;
-
-/// How far behind a sensed wall's line a copy must appear to count as a mirror, m
-/// (the range estimate is noisy).
-const BEHIND_WALL_MARGIN_M: f64 = 0.03;
 
 /// A wall the follower senses through one of its own returns: the point the
 /// return came from and the unit normal from the follower toward it (odometry frame).
@@ -117,7 +110,9 @@ impl TargetTracker {
         let sb3 = 3.0 * self.params.bearing_sigma_rad;
         let track = self.initialised.then(|| pose.polar_of(self.position()));
         let near_target = |b: f64, r: f64| {
-            track.is_some_and(|(tb, tr)| wrap_angle(b - tb).abs() < sb3 && r < tr + BODY_RETURN_MARGIN_M)
+            track.is_some_and(|(tb, tr)| {
+                wrap_angle(b - tb).abs() < sb3 && r < tr + self.params.body_return_margin_m
+            })
         };
         for d in rab.iter().filter(|d| d.sender == self_id) {
             if nw < MAX_WALLS && d.range_m > 1e-6 && !near_target(d.bearing_rad, d.range_m) {
@@ -132,7 +127,7 @@ impl TargetTracker {
         let behind_wall = |d: &RabReading| {
             let here = pose.point_at(d.bearing_rad, d.range_m);
             walls[..nw].iter().any(|&SensedWall { point: w, normal: n }| {
-                (here.0 - w.0) * n.0 + (here.1 - w.1) * n.1 > BEHIND_WALL_MARGIN_M
+                (here.0 - w.0) * n.0 + (here.1 - w.1) * n.1 > self.params.behind_wall_margin_m
                     && self.behind_is_reliable(pose, w, d.bearing_rad)
             })
         };

@@ -58,6 +58,13 @@ pub struct TargetTrackerParams {
     /// After this long without an accepted detection, the track restarts from the
     /// nearest detection of the target, s (default 1.5).
     pub coast_limit_s: f64,
+    /// An own return along the target's bearing nearer than the target's estimated
+    /// range plus this is taken for the target's body, not a wall, m (default 0.04:
+    /// a wall behind the target is at least a body diameter farther).
+    pub body_return_margin_m: f64,
+    /// How far behind a sensed wall's line a copy must appear to count as a mirror
+    /// image, m (default 0.03: the range estimate is noisy).
+    pub behind_wall_margin_m: f64,
 }
 
 impl Default for TargetTrackerParams {
@@ -68,6 +75,8 @@ impl Default for TargetTrackerParams {
             gate: 9.2,
             accel_sigma: 0.15,
             coast_limit_s: 1.5,
+            body_return_margin_m: 0.04,
+            behind_wall_margin_m: 0.03,
         }
     }
 }

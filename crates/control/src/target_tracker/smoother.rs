@@ -6,7 +6,10 @@
 use super::TargetTracker;
 use super::kalman::inverse4;
 
-/// Most periods the smoother remembers ([`TargetTracker::smoothed`]).
+/// Most periods the smoother remembers ([`TargetTracker::smoothed`]). A constant,
+/// not a parameter: it sizes the tracker's fixed ring (no_std, no allocator) and so
+/// bounds the path follower's `smoothing_s` (at most `HISTORY - 1` periods, about
+/// 2 s at the e-puck's 32 ms period).
 pub const HISTORY: usize = 64;
 
 /// One period of the filter, as the fixed-lag smoother needs it.

@@ -265,7 +265,12 @@ max_messages = 5
                     distance_m: 0.12,
                     mirror_filter: MirrorFilter::None,
                     max_wheel_rad_s: BodyParams::default().max_wheel_rad_s,
-                    avoid: AvoidParams { ir_threshold: 200, forward_rad_s: 5.0, turn_rad_s: 6.0 },
+                    avoid: AvoidParams {
+                        ir_threshold: 200,
+                        forward_rad_s: 5.0,
+                        turn_rad_s: 6.0,
+                        ..Default::default()
+                    },
                     lost: LostParams { search_turn_rad_s: 7.0, hold_s: 0.2 },
                     ..FollowerParams::default()
                 },

@@ -460,6 +460,7 @@ pub(crate) fn track(
             finite,
         )?,
         turn_rad_s: opt(ctx, &p.k("avoid_turn_rad_s"), raw.avoid_turn_rad_s, d.avoid.turn_rad_s, finite)?,
+        ..d.avoid
     };
     let lost = LostParams {
         search_turn_rad_s: opt(
