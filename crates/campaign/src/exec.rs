@@ -402,6 +402,46 @@ mod tests {
     }
 
     #[test]
+    fn a_grid_varies_the_gated_trackers_gate() {
+        // the beyond-paper follower's tunables are scenario fields, so a grid names them
+        let d = tmp("gate");
+        let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper-fig5.toml");
+        let text = format!(
+            "base = {:?}\nseeds = [1]\n[set]\n\"experiment.duration_s\" = 0.2\n\
+             \"robots.follower.track.mirror_filter\" = \"gated\"\n\
+             [grid]\n\"robots.follower.track.tracker.gate\" = [4.0, 12.0, -1.0]\n",
+            base.display().to_string()
+        );
+        let p = d.join("spec.toml");
+        fs::write(&p, text).unwrap();
+        let s = Spec::load(&p).unwrap();
+        let seen = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let seen_by_runner = std::sync::Arc::clone(&seen);
+        let runner = move |sc: &Scenario, _: Option<&Path>| -> Result<RunResult, RunError> {
+            for r in &sc.robots {
+                if let wallfollow_experiment::scenario::ControllerSpec::Track(f) = &r.controller {
+                    let t = match f {
+                        wallfollow_experiment::scenario::FollowerSpec::Pursuit(p) => p.follower.tracker,
+                        wallfollow_experiment::scenario::FollowerSpec::Path(p) => p.follower.tracker,
+                    };
+                    seen_by_runner.lock().unwrap().push(t.gate);
+                }
+            }
+            run::simulate(sc, 1)
+        };
+        let out = d.join("out");
+        let rep = run_with(&s, &out, &SweepOptions::default(), &Quiet, &runner).unwrap();
+        assert_eq!((rep.runs, rep.failed, rep.invalid_points.len()), (3, 1, 1));
+        let mut gates = seen.lock().unwrap().clone();
+        gates.sort_by(f64::total_cmp);
+        gates.dedup();
+        assert_eq!(gates, [4.0, 12.0]);
+        let csv = fs::read_to_string(out.join("results.csv")).unwrap();
+        assert!(csv.starts_with("run,robots.follower.track.tracker.gate,seed,"), "{csv}");
+        assert!(csv.contains("robots.follower.track.tracker.gate: must be"), "{csv}");
+    }
+
+    #[test]
     fn panics_and_invalid_points_are_recorded_not_fatal() {
         let d = tmp("panic");
         let s = spec(&d, "\"robots.leader.wall_follow.distance_m\" = [0.05, -1.0, 0.06]");

@@ -317,6 +317,31 @@ pub(crate) struct RawTrack {
     pub(crate) lookahead_m: Option<f64>,
     pub(crate) turn_gain: Option<f64>,
     pub(crate) smoothing_s: Option<f64>,
+    pub(crate) feed_forward: Option<f64>,
+    pub(crate) yield_margin_m: Option<f64>,
+    pub(crate) yield_bearing_rad: Option<f64>,
+    pub(crate) yield_max_s: Option<f64>,
+    pub(crate) back_off_closing_m_s: Option<f64>,
+    pub(crate) back_off_speed_m_s: Option<f64>,
+    pub(crate) avoid_turn_budget_rad: Option<f64>,
+    pub(crate) corner_tol_m: Option<f64>,
+    pub(crate) corner_min_m: Option<f64>,
+    pub(crate) avoid_robot_beside_range_m: Option<f64>,
+    pub(crate) avoid_robot_beside_bearing_rad: Option<f64>,
+    pub(crate) tracker: Option<RawTracker>,
+}
+
+/// `[robots.track.tracker]`: the gated tracker's parameters.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawTracker {
+    pub(crate) bearing_sigma_rad: Option<f64>,
+    pub(crate) log_range_sigma: Option<f64>,
+    pub(crate) gate: Option<f64>,
+    pub(crate) accel_sigma: Option<f64>,
+    pub(crate) coast_limit_s: Option<f64>,
+    pub(crate) body_return_margin_m: Option<f64>,
+    pub(crate) behind_wall_margin_m: Option<f64>,
 }
 
 /// `[robots.braitenberg]`.

@@ -1142,3 +1142,53 @@ fn track_mode_path_maps_to_the_path_follower_with_its_own_fields() {
     let e = err(BASE, &["robots.follower.track.mode=path", "robots.follower.track.kp_phi=nan"]);
     assert!(e.to_string().contains("robots.follower.track.kp_phi"), "{e}");
 }
+
+#[test]
+fn the_beyond_paper_followers_tunables_reach_their_params() {
+    let sets = [
+        "robots.follower.track.mode=path",
+        "robots.follower.track.mirror_filter=gated",
+        "robots.follower.track.tracker.gate=5",
+        "robots.follower.track.tracker.behind_wall_margin_m=0.05",
+        "robots.follower.track.feed_forward=0.8",
+        "robots.follower.track.corner_tol_m=0.004",
+        "robots.follower.track.yield_max_s=2",
+        "robots.follower.track.avoid_robot_beside_range_m=0.2",
+    ];
+    let s = ok(BASE, &sets);
+    match &s.robots[1].controller {
+        ControllerSpec::Track(FollowerSpec::Path(p)) => {
+            let t = p.follower.tracker;
+            assert_eq!((t.gate, t.behind_wall_margin_m), (5.0, 0.05));
+            assert_eq!(t.coast_limit_s, wallfollow_control::TargetTrackerParams::default().coast_limit_s);
+            assert_eq!((p.feed_forward, p.corner_tol_m, p.yield_max_s), (0.8, 0.004, 2.0));
+            assert_eq!(p.follower.avoid.robot_beside_range_m, 0.2);
+            assert_eq!(p.corner_min_m, PathParams::default().corner_min_m);
+        }
+        other => panic!("{other:?}"),
+    }
+    // the pursuit follower's gated tracker takes them too
+    let s = ok(BASE, &["robots.follower.track.tracker.accel_sigma=0.3"]);
+    match &s.robots[1].controller {
+        ControllerSpec::Track(FollowerSpec::Pursuit(p)) => assert_eq!(p.follower.tracker.accel_sigma, 0.3),
+        other => panic!("{other:?}"),
+    }
+    // bad values and unknown keys name the field
+    for (set, field) in [
+        ("robots.follower.track.tracker.gate=0", "robots.follower.track.tracker.gate"),
+        (
+            "robots.follower.track.tracker.bearing_sigma_rad=nan",
+            "robots.follower.track.tracker.bearing_sigma_rad",
+        ),
+        ("robots.follower.track.feed_forward=-1", "robots.follower.track.feed_forward"),
+        ("robots.follower.track.corner_tol_m=0", "robots.follower.track.corner_tol_m"),
+        (
+            "robots.follower.track.avoid_robot_beside_bearing_rad=-0.1",
+            "robots.follower.track.avoid_robot_beside_bearing_rad",
+        ),
+        ("robots.follower.track.tracker.gates=5", "gates"),
+    ] {
+        let e = err(BASE, &[set]);
+        assert!(e.to_string().contains(field), "{set}: {e}");
+    }
+}

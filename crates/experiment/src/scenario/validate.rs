@@ -3,7 +3,7 @@
 
 use wallfollow_control::{
     AvoidParams, BraitenbergParams, FollowerParams, LostParams, MirrorFilter, PathParams, PursuitParams,
-    RobotId, Side, WallFollowParams,
+    RobotId, Side, TargetTrackerParams, WallFollowParams,
 };
 
 use crate::metrics::Role;
@@ -12,7 +12,9 @@ use wallfollow_sim::{
 };
 
 use super::locate::{Context, FieldPath};
-use super::raw::{RawBody, RawBraitenberg, RawRab, RawRobot, RawScenario, RawTrack, RawWallFollow};
+use super::raw::{
+    RawBody, RawBraitenberg, RawRab, RawRobot, RawScenario, RawTrack, RawTracker, RawWallFollow,
+};
 use super::registry::{Registry, RobotContext};
 use super::{FollowerSpec, RobotEntry, Scenario, ScenarioError};
 
@@ -398,6 +400,44 @@ pub(crate) fn wall_follow(
 }
 
 /// The follower's parameters and the index of its target.
+/// `[robots.track.tracker]`: the gated tracker's parameters, each defaulting to
+/// `d`'s.
+fn tracker(
+    ctx: &Context<'_>,
+    p: &FieldPath,
+    raw: Option<&RawTracker>,
+    d: &TargetTrackerParams,
+) -> Result<TargetTrackerParams> {
+    let Some(raw) = raw else { return Ok(*d) };
+    Ok(TargetTrackerParams {
+        bearing_sigma_rad: opt(
+            ctx,
+            &p.k("bearing_sigma_rad"),
+            raw.bearing_sigma_rad,
+            d.bearing_sigma_rad,
+            positive,
+        )?,
+        log_range_sigma: opt(ctx, &p.k("log_range_sigma"), raw.log_range_sigma, d.log_range_sigma, positive)?,
+        gate: opt(ctx, &p.k("gate"), raw.gate, d.gate, positive)?,
+        accel_sigma: opt(ctx, &p.k("accel_sigma"), raw.accel_sigma, d.accel_sigma, positive)?,
+        coast_limit_s: opt(ctx, &p.k("coast_limit_s"), raw.coast_limit_s, d.coast_limit_s, non_negative)?,
+        body_return_margin_m: opt(
+            ctx,
+            &p.k("body_return_margin_m"),
+            raw.body_return_margin_m,
+            d.body_return_margin_m,
+            non_negative,
+        )?,
+        behind_wall_margin_m: opt(
+            ctx,
+            &p.k("behind_wall_margin_m"),
+            raw.behind_wall_margin_m,
+            d.behind_wall_margin_m,
+            non_negative,
+        )?,
+    })
+}
+
 pub(crate) fn track(
     ctx: &Context<'_>,
     p: &FieldPath,
@@ -460,7 +500,20 @@ pub(crate) fn track(
             finite,
         )?,
         turn_rad_s: opt(ctx, &p.k("avoid_turn_rad_s"), raw.avoid_turn_rad_s, d.avoid.turn_rad_s, finite)?,
-        ..d.avoid
+        robot_beside_range_m: opt(
+            ctx,
+            &p.k("avoid_robot_beside_range_m"),
+            raw.avoid_robot_beside_range_m,
+            d.avoid.robot_beside_range_m,
+            non_negative,
+        )?,
+        robot_beside_bearing_rad: opt(
+            ctx,
+            &p.k("avoid_robot_beside_bearing_rad"),
+            raw.avoid_robot_beside_bearing_rad,
+            d.avoid.robot_beside_bearing_rad,
+            non_negative,
+        )?,
     };
     let lost = LostParams {
         search_turn_rad_s: opt(
@@ -475,6 +528,49 @@ pub(crate) fn track(
     let lookahead_m = opt(ctx, &p.k("lookahead_m"), raw.lookahead_m, dq.lookahead_m, positive)?;
     let turn_gain = opt(ctx, &p.k("turn_gain"), raw.turn_gain, dq.turn_gain, finite)?;
     let smoothing_s = opt(ctx, &p.k("smoothing_s"), raw.smoothing_s, dq.smoothing_s, non_negative)?;
+    let tracker = tracker(ctx, &p.k("tracker"), raw.tracker.as_ref(), &d.tracker)?;
+    let path_params = PathParams {
+        feed_forward: opt(ctx, &p.k("feed_forward"), raw.feed_forward, dq.feed_forward, non_negative)?,
+        yield_margin_m: opt(
+            ctx,
+            &p.k("yield_margin_m"),
+            raw.yield_margin_m,
+            dq.yield_margin_m,
+            non_negative,
+        )?,
+        yield_bearing_rad: opt(
+            ctx,
+            &p.k("yield_bearing_rad"),
+            raw.yield_bearing_rad,
+            dq.yield_bearing_rad,
+            non_negative,
+        )?,
+        yield_max_s: opt(ctx, &p.k("yield_max_s"), raw.yield_max_s, dq.yield_max_s, non_negative)?,
+        back_off_closing_m_s: opt(
+            ctx,
+            &p.k("back_off_closing_m_s"),
+            raw.back_off_closing_m_s,
+            dq.back_off_closing_m_s,
+            non_negative,
+        )?,
+        back_off_speed_m_s: opt(
+            ctx,
+            &p.k("back_off_speed_m_s"),
+            raw.back_off_speed_m_s,
+            dq.back_off_speed_m_s,
+            non_negative,
+        )?,
+        avoid_turn_budget_rad: opt(
+            ctx,
+            &p.k("avoid_turn_budget_rad"),
+            raw.avoid_turn_budget_rad,
+            dq.avoid_turn_budget_rad,
+            non_negative,
+        )?,
+        corner_tol_m: opt(ctx, &p.k("corner_tol_m"), raw.corner_tol_m, dq.corner_tol_m, positive)?,
+        corner_min_m: opt(ctx, &p.k("corner_min_m"), raw.corner_min_m, dq.corner_min_m, non_negative)?,
+        ..dq
+    };
     let follower = FollowerParams {
         target: RobotId::try_from(target).unwrap_or(RobotId::MAX),
         distance_m,
@@ -484,10 +580,10 @@ pub(crate) fn track(
         max_wheel_rad_s: body.max_wheel_rad_s,
         wheel_radius_m: body.wheel_radius_m,
         axle_m: body.axle_m,
-        ..d
+        tracker,
     };
     let params = if path {
-        FollowerSpec::Path(PathParams { follower, kp_d, lookahead_m, turn_gain, smoothing_s, ..dq })
+        FollowerSpec::Path(PathParams { follower, kp_d, lookahead_m, turn_gain, smoothing_s, ..path_params })
     } else {
         FollowerSpec::Pursuit(PursuitParams { follower, kp_phi, kd_phi, kp_d, kd_d })
     };
