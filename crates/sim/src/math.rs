@@ -12,19 +12,7 @@
 //! `f64::sqrt`, `abs`, `floor`, `ceil`, `min`, `max` and the four operations are
 //! not here: IEEE 754 defines them exactly (correctly rounded), on every platform.
 
-pub use wallfollow_control::math::{atan2, cos, sin, wrap_angle};
-
-/// `(sin x, cos x)`, rad.
-#[inline]
-pub fn sin_cos(x: f64) -> (f64, f64) {
-    (sin(x), cos(x))
-}
-
-/// `e^x`.
-#[inline]
-pub fn exp(x: f64) -> f64 {
-    libm::exp(x)
-}
+pub use wallfollow_control::math::{atan2, cos, exp, ln, sin, sin_cos, wrap_angle};
 
 #[cfg(test)]
 mod tests {

@@ -15,6 +15,7 @@
 //! from the platform's C library whenever any crate of the build enables
 //! `num-traits/std`: that is why the simulator has its own.
 
+use crate::math::{exp, ln};
 use rand::Rng;
 use std::sync::OnceLock;
 
@@ -35,7 +36,7 @@ struct Ziggurat {
 /// The unnormalised density `exp(-x^2 / 2)`.
 #[inline]
 fn density(x: f64) -> f64 {
-    libm::exp(-0.5 * x * x)
+    exp(-0.5 * x * x)
 }
 
 impl Ziggurat {
@@ -49,7 +50,7 @@ impl Ziggurat {
         x[1] = R;
         for i in 1..LAYERS - 1 {
             // layer i spans f(x[i])..f(x[i+1]) over width x[i] with area v
-            x[i + 1] = (-2.0 * libm::log(v / x[i] + density(x[i]))).sqrt();
+            x[i + 1] = (-2.0 * ln(v / x[i] + density(x[i]))).sqrt();
         }
         x[LAYERS] = 0.0;
         let mut f = [0.0; LAYERS + 1];
@@ -101,8 +102,8 @@ fn tail<G: Rng + ?Sized>(rng: &mut G, negative: bool) -> f64 {
         // (0, 1]: ln never sees 0
         let u1 = 1.0 - unit(rng.next_u64());
         let u2 = 1.0 - unit(rng.next_u64());
-        let a = -libm::log(u1) / R;
-        let b = -libm::log(u2);
+        let a = -ln(u1) / R;
+        let b = -ln(u2);
         if 2.0 * b >= a * a {
             return if negative { -(R + a) } else { R + a };
         }

@@ -76,28 +76,24 @@ fn huge_thread_and_job_counts_are_reduced_with_one_warning() {
     }
 
     let spec = spec(&tmp, 2, 0.5);
+    let sweep = |out: &std::path::Path, jobs: &str| {
+        wallfollow([
+            "sweep",
+            &spec.display().to_string(),
+            "--out",
+            &out.display().to_string(),
+            "--jobs",
+            jobs,
+        ])
+    };
     let out = tmp.join("sweep");
-    let o = wallfollow([
-        "sweep",
-        &spec.display().to_string(),
-        "--out",
-        &out.display().to_string(),
-        "--jobs",
-        "5000",
-    ]);
+    let o = sweep(&out, "5000");
     assert_success(&o, "sweep --jobs 5000");
     let err = stderr(&o);
     assert!(err.contains("warning: --jobs 5000 is more than "), "{err}");
     assert!(!stdout(&o).contains("5000 jobs"), "{}", stdout(&o));
     let reference = tmp.join("sweep-1");
-    let o = wallfollow([
-        "sweep",
-        &spec.display().to_string(),
-        "--out",
-        &reference.display().to_string(),
-        "--jobs",
-        "1",
-    ]);
+    let o = sweep(&reference, "1");
     assert_success(&o, "sweep --jobs 1");
     assert_eq!(read(&out.join("results.csv")), read(&reference.join("results.csv")), "--jobs 1 vs 5000");
 }

@@ -47,7 +47,7 @@ impl TargetTracker {
         let (b, r) = pose.polar_of(p);
         let db = wrap_angle(d.bearing_rad - b) / self.params.bearing_sigma_rad;
         let dr = if r > 1e-6 && d.range_m > 1e-6 {
-            libm::log(d.range_m / r) / self.params.log_range_sigma
+            crate::math::ln(d.range_m / r) / self.params.log_range_sigma
         } else {
             0.0
         };

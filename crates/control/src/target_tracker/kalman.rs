@@ -177,7 +177,7 @@ pub(super) fn polar_innovation(pose: &OdomPose, d: &RabReading, q: (f64, f64)) -
     let h = [[-dy / rho2, dx / rho2], [dx / rho2, dy / rho2]];
     let nu = (
         wrap_angle(d.bearing_rad - (atan2(dy, dx) - pose.theta)),
-        libm::log(d.range_m) - 0.5 * libm::log(rho2),
+        crate::math::ln(d.range_m) - 0.5 * crate::math::ln(rho2),
     );
     Some(PolarInnovation { jacobian: h, nu })
 }
