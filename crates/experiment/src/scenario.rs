@@ -33,6 +33,7 @@
 //! or the `--set` that caused it) and the dotted field, e.g.
 //! `scenarios/x.toml:12: robots.follower.track.target: unknown robot "leadr" (robots are: leader, follower)`.
 
+mod board;
 mod builtin;
 mod error;
 mod locate;

@@ -22,5 +22,7 @@ pub mod walls;
 pub use geometry::{Disc, Pose, Segment, Vec2};
 pub use rab::{Detection, Provenance};
 pub use simulation::{BoxedController, Contact, RobotState, SimError, Simulation};
-pub use spec::{BodyParams, IrParams, RabParams, RangeNoise, RobotSpec, WallSpec, WorldSpec};
+pub use spec::{
+    BoardParams, BodyParams, IrParams, RabParams, RabReception, RangeNoise, RobotSpec, WallSpec, WorldSpec,
+};
 pub use walls::{SegmentId, Walls};

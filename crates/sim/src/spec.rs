@@ -109,6 +109,74 @@ pub enum RangeNoise {
     Measured,
 }
 
+/// How a receiver turns the copies of a message that reach it into readings
+/// (docs/model.md, "Range and bearing").
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum RabReception {
+    /// Every copy (direct, wall image, corner, body) is a separate, perfectly
+    /// resolved detection every control period.
+    #[default]
+    Ideal,
+    /// The e-RandB board: frames on each board's own schedule, the 12 receivers
+    /// summing every copy of a frame, the firmware's bearing and range, collisions and
+    /// the register file's queue (`rab/board.rs`).
+    Board(BoardParams),
+}
+
+/// The e-RandB board model's parameters. Sources: argos3-epuck
+/// `erab_firmware/e-RandB_firmware_parametric/` (cited per field); where a field
+/// has no source, it says so.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoardParams {
+    /// Exponent `k` of each receiver's angular sensitivity `max(0, cos(delta))^k`,
+    /// `delta` the angle between the arrival direction and the receiver's axis. No
+    /// measured lobe is published; 0.5 is the lobe the firmware's range formula
+    /// assumes (`IRReception.c` divides `peak^4` by `cos^2` of the offset, which is
+    /// constant exactly when `peak ~ cos^(1/2)`). Swept in docs/model.md.
+    pub lobe_exponent: f64,
+    /// Emission period, s; 0 = the control period. The board sends one frame per
+    /// write of register 14 (`I2CSlaveDrv.c` -> `WriteAllIrData`), i.e. once per
+    /// loop of the robot's controller.
+    pub emit_period_s: f64,
+    /// Each robot's clock error: its emission period is `emit_period_s (1 + e)`,
+    /// `e` uniform in `[-emit_drift, emit_drift]` per robot. No source (a software
+    /// loop's rate error); 0.01.
+    pub emit_drift: f64,
+    /// Per-frame jitter of the emission time, uniform in `[0, emit_jitter_s)`, s.
+    /// No source (the robot loop's timing); 0.001.
+    pub emit_jitter_s: f64,
+    /// Duration of one Manchester half-bit, s: Timer1 `PR1 = 4000` at `Tcy` = 50 ns
+    /// (`PWMEmission.c`), 200 us.
+    pub symbol_s: f64,
+    /// Payload bits per frame (`DataLength.c`: default 16; 8, 16, 24 or 32).
+    pub data_bits: u32,
+    /// Decoded messages the board keeps for the robot; newer ones are dropped when
+    /// full (`queue.h` `QUEUESIZEFINAL` = 10, `QueueInFinal`).
+    pub queue_len: usize,
+}
+
+impl Default for BoardParams {
+    fn default() -> Self {
+        BoardParams {
+            lobe_exponent: 0.5,
+            emit_period_s: 0.0,
+            emit_drift: 0.01,
+            emit_jitter_s: 0.001,
+            symbol_s: 200e-6,
+            data_bits: 16,
+            queue_len: 10,
+        }
+    }
+}
+
+impl BoardParams {
+    /// A frame's duration, s: `2 (header 3 + data + CRC 4)` half-bits
+    /// (`PWMEmission.h` `getFrameBits`): 9.2 ms for 16 data bits.
+    pub fn frame_s(&self) -> f64 {
+        (2 * (3 + self.data_bits + 4)) as f64 * self.symbol_s
+    }
+}
+
 /// The range & bearing medium (e-RandB board; epuck.md, modeling.md).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RabParams {
@@ -139,6 +207,8 @@ pub struct RabParams {
     /// Most messages delivered per receiver per control period; the rest are dropped
     /// at random (0 = no cap; the real board delivers about 5, epuck.md).
     pub max_messages: usize,
+    /// How copies become readings (default [`RabReception::Ideal`]).
+    pub reception: RabReception,
 }
 
 impl Default for RabParams {
@@ -155,6 +225,7 @@ impl Default for RabParams {
             own_range_sigma: 0.03,
             loss_probability: 0.05,
             max_messages: 0,
+            reception: RabReception::Ideal,
         }
     }
 }

@@ -498,3 +498,61 @@ fn set_pose_element_into_wall_names_the_set() {
         )],
     );
 }
+
+#[test]
+fn bad_board_reception_keys() {
+    let with = |keys: &str| format!("{BASE}\n[media.rab]\n{keys}\n");
+    check_all(
+        "board",
+        &[
+            case(
+                "board-unknown-model",
+                with("reception = \"boardd\""),
+                At::Line("reception = \"boardd\""),
+                &["media.rab.reception", "boardd", "ideal", "board"],
+            ),
+            case(
+                "board-key-without-board",
+                with("board_lobe_exponent = 1.0"),
+                At::Line("board_lobe_exponent"),
+                &["media.rab.board_lobe_exponent", "needs reception"],
+            ),
+            case(
+                "board-lobe-zero",
+                with("reception = \"board\"\nboard_lobe_exponent = 0.0"),
+                At::Line("board_lobe_exponent"),
+                &["media.rab.board_lobe_exponent", "0"],
+            ),
+            case(
+                "board-drift",
+                with("reception = \"board\"\nboard_emit_drift = 1.5"),
+                At::Line("board_emit_drift"),
+                &["media.rab.board_emit_drift", "1.5"],
+            ),
+            case(
+                "board-jitter",
+                with("reception = \"board\"\nboard_emit_jitter_s = -1.0"),
+                At::Line("board_emit_jitter_s"),
+                &["media.rab.board_emit_jitter_s", "-1"],
+            ),
+            case(
+                "board-period",
+                with("reception = \"board\"\nboard_emit_period_s = -0.1"),
+                At::Line("board_emit_period_s"),
+                &["media.rab.board_emit_period_s", "-0.1"],
+            ),
+            case(
+                "board-bits",
+                with("reception = \"board\"\nboard_data_bits = 12"),
+                At::Line("board_data_bits"),
+                &["media.rab.board_data_bits", "8, 16, 24 or 32", "12"],
+            ),
+            case(
+                "board-queue",
+                with("reception = \"board\"\nboard_queue_len = 0"),
+                At::Line("board_queue_len"),
+                &["media.rab.board_queue_len", "0"],
+            ),
+        ],
+    );
+}

@@ -390,4 +390,11 @@ pub(crate) struct RawRab {
     pub(crate) own_range_sigma: Option<f64>,
     pub(crate) loss_probability: Option<f64>,
     pub(crate) max_messages: Option<toml::Value>,
+    pub(crate) reception: Option<String>,
+    pub(crate) board_lobe_exponent: Option<f64>,
+    pub(crate) board_emit_period_s: Option<f64>,
+    pub(crate) board_emit_drift: Option<f64>,
+    pub(crate) board_emit_jitter_s: Option<f64>,
+    pub(crate) board_data_bits: Option<i64>,
+    pub(crate) board_queue_len: Option<i64>,
 }

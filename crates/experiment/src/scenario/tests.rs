@@ -296,6 +296,7 @@ max_messages = 5
         own_range_sigma: 0.01,
         loss_probability: 0.25,
         max_messages: 5,
+        reception: wallfollow_sim::RabReception::Ideal,
     };
     assert_eq!(w.rab, rab);
 }
@@ -1191,4 +1192,34 @@ fn the_beyond_paper_followers_tunables_reach_their_params() {
         let e = err(BASE, &[set]);
         assert!(e.to_string().contains(field), "{set}: {e}");
     }
+}
+
+#[test]
+fn the_board_reception_model_and_its_keys() {
+    use wallfollow_sim::{BoardParams, RabReception};
+    assert_eq!(ok(BASE, &[]).world.rab.reception, RabReception::Ideal);
+    let text = format!("{BASE}[media.rab]\nreception = \"board\"\n");
+    assert_eq!(ok(&text, &[]).world.rab.reception, RabReception::Board(BoardParams::default()));
+    let s = ok(
+        &text,
+        &[
+            "media.rab.board_lobe_exponent=2.0",
+            "media.rab.board_emit_period_s=0.1",
+            "media.rab.board_emit_drift=0.0",
+            "media.rab.board_emit_jitter_s=0.005",
+            "media.rab.board_data_bits=32",
+            "media.rab.board_queue_len=5",
+        ],
+    );
+    let expect = BoardParams {
+        lobe_exponent: 2.0,
+        emit_period_s: 0.1,
+        emit_drift: 0.0,
+        emit_jitter_s: 0.005,
+        data_bits: 32,
+        queue_len: 5,
+        ..Default::default()
+    };
+    assert_eq!(s.world.rab.reception, RabReception::Board(expect));
+    assert_eq!(ok(BASE, &["media.rab.reception=\"ideal\""]).world.rab.reception, RabReception::Ideal);
 }

@@ -772,5 +772,6 @@ fn rab(ctx: &Context<'_>, p: &FieldPath, raw: &RawRab) -> Result<RabParams> {
         )?,
         loss_probability: unit("loss_probability", raw.loss_probability, d.loss_probability, false, true)?,
         max_messages,
+        reception: super::board::reception(ctx, p, raw)?,
     })
 }

@@ -3,7 +3,6 @@
 //! strongly enough (derived in [`super::RabMedium::receive_with`]).
 
 use super::neighbourhood::{CLOSE_M, Neighbour};
-use super::range::noisy_range;
 use super::reception::Reception;
 use super::{Detection, Provenance};
 use crate::bodies::SlotBody;
@@ -140,7 +139,7 @@ impl<const PRUNE: bool> Reception<'_, PRUNE> {
         {
             return None;
         }
-        let est = noisy_range(p.range_noise, l_eq / p.body_reflectivity, rng);
+        let est = self.range_est(l_eq / p.body_reflectivity, rng);
         Some(self.detect(q, est, d_s + d_r, si as RobotId, Provenance::Body(b as RobotId), rng))
     }
 }

@@ -1,7 +1,6 @@
 //! The direct path from a sender to the receiver.
 
 use super::neighbourhood::Neighbour;
-use super::range::noisy_range;
 use super::reception::Reception;
 use super::{Detection, Provenance};
 use rand::Rng;
@@ -16,7 +15,7 @@ impl<const PRUNE: bool> Reception<'_, PRUNE> {
         if !self.hood.wall_blocks(s, r, None, None)
             && !self.hood.body_blocks_to_rx::<PRUNE>(s, dist, [self.me, si, si])
         {
-            let est = noisy_range(self.params.range_noise, dist, rng);
+            let est = self.range_est(dist, rng);
             out.push(self.detect(s, est, dist, si as RobotId, Provenance::Direct, rng));
         }
     }

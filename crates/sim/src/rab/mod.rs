@@ -34,6 +34,7 @@
 //! `body_reflection.rs` (all methods of the one reception in progress of
 //! `reception.rs`).
 
+mod board;
 mod body_reflection;
 mod direct;
 mod neighbourhood;
@@ -42,11 +43,12 @@ mod range;
 mod reception;
 mod wall_image;
 
+pub use board::{BoardFrame, RECEIVER_DEG};
 pub use neighbourhood::{CLOSE_M, RabScratch};
 
 use crate::bodies::Bodies;
 use crate::geometry::Pose;
-use crate::spec::RabParams;
+use crate::spec::{RabParams, RabReception};
 use crate::walls::{SegmentId, Walls};
 use rand::{Rng, RngExt};
 use reception::{Reception, RxFrame};
@@ -90,12 +92,30 @@ pub struct Detection {
 #[derive(Debug, Clone)]
 pub struct RabMedium {
     params: RabParams,
+    /// The board model's precomputed state (`None` for the ideal model).
+    board: Option<board::Board>,
 }
 
 impl RabMedium {
-    /// A medium with the given parameters.
+    /// A medium with the given parameters (emission schedules, for the board
+    /// model, seeded with 0: see [`Self::with_seed`]).
     pub fn new(params: RabParams) -> Self {
-        RabMedium { params }
+        Self::with_seed(params, 0)
+    }
+
+    /// A medium whose boards' emission schedules (phases, clock errors, jitter;
+    /// board model only) derive from the world's master `seed`.
+    pub fn with_seed(params: RabParams, seed: u64) -> Self {
+        let board = match params.reception {
+            RabReception::Ideal => None,
+            RabReception::Board(b) => Some(board::Board::new(b, &params, seed)),
+        };
+        RabMedium { params, board }
+    }
+
+    /// Whether this is the board model ([`RabReception::Board`]).
+    pub fn is_board(&self) -> bool {
+        self.board.is_some()
     }
 
     /// The parameters.
@@ -161,14 +181,35 @@ impl RabMedium {
         scratch: &mut RabScratch,
     ) {
         out.clear();
-        let p = &self.params;
-        if !p.enabled {
+        if !self.params.enabled {
             return;
         }
+        self.copies::<PRUNE, R>(me, poses, walls, bodies, true, rng, out, scratch);
+        self.deliver(rng, out);
+    }
+
+    /// Every copy robot `me` receives, appended to `out` in the fixed order of
+    /// [`Self::receive_impl`]: own returns first, then each sender's copies
+    /// together. With `noisy` false no noise is drawn: readings hold the
+    /// noiseless range (equivalent distance, or the wall-calibrated distance of an
+    /// own return) and the true bearing.
+    #[allow(clippy::too_many_arguments)]
+    fn copies<const PRUNE: bool, R: Rng + ?Sized>(
+        &self,
+        me: usize,
+        poses: &[Pose],
+        walls: &Walls,
+        bodies: &Bodies,
+        noisy: bool,
+        rng: &mut R,
+        out: &mut Vec<Detection>,
+        scratch: &mut RabScratch,
+    ) {
+        let p = &self.params;
         let rx = RxFrame::new(&poses[me]);
         let k_refl = 0.5 * p.range_m * p.body_reflectivity;
         scratch.gather(me, rx.position(), p.range_m, k_refl, walls, bodies);
-        let rec = Reception::<PRUNE> { params: p, me, rx, walls, bodies, hood: scratch, k_refl };
+        let rec = Reception::<PRUNE> { params: p, me, rx, walls, bodies, hood: scratch, k_refl, noisy };
         if p.own_returns {
             rec.own_wall_returns(rng, out);
             if p.body_reflectivity > 0.0 {
@@ -188,7 +229,6 @@ impl RabMedium {
                 rec.body_reflections(sn, rng, out);
             }
         }
-        self.deliver(rng, out);
     }
 
     /// What the board delivers of the detections: each lost with

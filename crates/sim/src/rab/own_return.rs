@@ -3,7 +3,6 @@
 //! (path `2d`) reads `d`.
 
 use super::body_reflection::convex_equivalent_path;
-use super::range::own_range;
 use super::reception::Reception;
 use super::{Detection, Provenance};
 use crate::walls::Adjoining;
@@ -33,7 +32,7 @@ impl<const PRUNE: bool> Reception<'_, PRUNE> {
             }
             let id = walls.id(seg);
             let prov = if at_vertex { Provenance::Corner(id) } else { Provenance::Wall(id) };
-            let est = own_range(d, p.own_range_sigma, rng);
+            let est = self.own_est(d, rng);
             out.push(self.detect(q, est, 2.0 * d, self.me_id(), prov, rng));
         });
     }
@@ -62,7 +61,7 @@ impl<const PRUNE: bool> Reception<'_, PRUNE> {
             {
                 continue;
             }
-            let est = own_range(est_true, p.own_range_sigma, rng);
+            let est = self.own_est(est_true, rng);
             out.push(self.detect(q, est, 2.0 * d, self.me_id(), Provenance::Body(j as RobotId), rng));
         }
     }

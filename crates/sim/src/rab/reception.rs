@@ -60,6 +60,9 @@ pub(super) struct Reception<'a, const PRUNE: bool> {
     pub hood: &'a RabScratch,
     /// The body-reflection bound per metre of radius, `range rho_body / 2`, m.
     pub k_refl: f64,
+    /// Whether copies get their noise (the ideal model). The board model gathers
+    /// noiseless copies, draws nothing per copy, and adds its noise per frame.
+    pub noisy: bool,
 }
 
 impl<const PRUNE: bool> Reception<'_, PRUNE> {
@@ -69,10 +72,23 @@ impl<const PRUNE: bool> Reception<'_, PRUNE> {
         self.me as RobotId
     }
 
+    /// The range estimate of another robot's copy at equivalent distance `d_eq`
+    /// (m): noisy per [`RabParams::range_noise`], or `d_eq` itself when not `noisy`.
+    #[inline]
+    pub fn range_est<R: Rng + ?Sized>(&self, d_eq: f64, rng: &mut R) -> f64 {
+        if self.noisy { super::range::noisy_range(self.params.range_noise, d_eq, rng) } else { d_eq }
+    }
+
+    /// The range estimate of an own return that reads `d` (m) without noise.
+    #[inline]
+    pub fn own_est<R: Rng + ?Sized>(&self, d: f64, rng: &mut R) -> f64 {
+        if self.noisy { super::range::own_range(d, self.params.own_range_sigma, rng) } else { d }
+    }
+
     /// Builds the detection of a source seen at the world point `apparent` (the
     /// sender or the reflection point) with range estimate `range_est` (m) and true
     /// path length `path_m` (m), adding the bearing noise (one standard normal
-    /// drawn from `rng`).
+    /// drawn from `rng`) when `noisy`.
     #[inline]
     pub fn detect<R: Rng + ?Sized>(
         &self,
@@ -84,8 +100,12 @@ impl<const PRUNE: bool> Reception<'_, PRUNE> {
         rng: &mut R,
     ) -> Detection {
         let true_bearing = self.rx.bearing_to(apparent);
-        let zb = crate::normal::standard_normal(rng);
-        let bearing = crate::math::wrap_angle(true_bearing + zb * self.params.bearing_noise_rad);
+        let bearing = if self.noisy {
+            let zb = crate::normal::standard_normal(rng);
+            crate::math::wrap_angle(true_bearing + zb * self.params.bearing_noise_rad)
+        } else {
+            true_bearing
+        };
         Detection {
             reading: RabReading { bearing_rad: bearing, range_m: range_est, sender },
             provenance,

@@ -3,7 +3,6 @@
 //! receiver, reflects off the segment where that line crosses it.
 
 use super::neighbourhood::{NearSegment, Neighbour};
-use super::range::noisy_range;
 use super::reception::Reception;
 use super::{Detection, Provenance};
 use crate::geometry::mirror_point;
@@ -72,7 +71,7 @@ impl<const PRUNE: bool> Reception<'_, PRUNE> {
         {
             return None;
         }
-        let est = noisy_range(p.range_noise, path / p.wall_reflectivity, rng);
+        let est = self.range_est(path / p.wall_reflectivity, rng);
         Some(self.detect(q, est, path, si as RobotId, Provenance::Wall(self.walls.id(k)), rng))
     }
 }

@@ -204,7 +204,7 @@ impl Simulation {
             bodies,
             radii,
             ir: IrModel::new(spec.ir.clone()),
-            rab: RabMedium::new(spec.rab),
+            rab: RabMedium::with_seed(spec.rab, spec.seed),
             agents,
             states,
             dt_s: spec.dt_s,
@@ -268,6 +268,12 @@ impl Simulation {
     /// What robot `i` received in the last step, with provenance.
     pub fn detections(&self, i: usize) -> &[Detection] {
         &self.agents[i].detections
+    }
+
+    /// The board model's register-level view of what robot `i` received in the last
+    /// step, one per detection (same index); empty for the ideal model.
+    pub fn board_frames(&self, i: usize) -> &[crate::rab::BoardFrame] {
+        &self.agents[i].board_frames
     }
 
     /// The walls.

@@ -5,7 +5,7 @@
 use crate::bodies::Bodies;
 use crate::geometry::Pose;
 use crate::ir::{IrModel, IrScratch};
-use crate::rab::{Detection, RabMedium, RabScratch};
+use crate::rab::{BoardFrame, Detection, RabMedium, RabScratch};
 use crate::simulation::{BoxedController, RobotState};
 use crate::walls::Walls;
 use rand::SeedableRng;
@@ -34,6 +34,9 @@ pub(super) struct Agent {
     rab_rng: ChaCha8Rng,
     /// What it received in the last step, with provenance.
     pub detections: Vec<Detection>,
+    /// The board model's register-level view of each detection (same index; empty
+    /// for the ideal model).
+    pub board_frames: Vec<BoardFrame>,
     readings: Vec<RabReading>,
 }
 
@@ -47,6 +50,7 @@ impl Agent {
             ir_rng: stream(seed, i, Stream::Ir),
             rab_rng: stream(seed, i, Stream::Rab),
             detections: Vec::with_capacity(rab_cap),
+            board_frames: Vec::new(),
             readings: Vec::with_capacity(rab_cap),
         }
     }
@@ -69,6 +73,8 @@ pub(super) struct SenseCtx<'a> {
     pub poses: &'a [Pose],
     /// Control period, s.
     pub dt: f64,
+    /// Simulated time at the start of the step, s.
+    pub time_s: f64,
 }
 
 impl SenseCtx<'_> {
@@ -77,15 +83,30 @@ impl SenseCtx<'_> {
         let pose = &self.poses[i];
         let (ir_raw, sin_cos) = SCRATCH.with_borrow_mut(|(ir, rab)| {
             let raw = self.ir.sense(pose, i, self.walls, self.bodies, &mut agent.ir_rng, ir);
-            self.rab.receive_with(
-                i,
-                self.poses,
-                self.walls,
-                self.bodies,
-                &mut agent.rab_rng,
-                &mut agent.detections,
-                rab,
-            );
+            if self.rab.is_board() {
+                self.rab.receive_board(
+                    i,
+                    self.time_s,
+                    self.dt,
+                    self.poses,
+                    self.walls,
+                    self.bodies,
+                    &mut agent.rab_rng,
+                    &mut agent.detections,
+                    &mut agent.board_frames,
+                    rab,
+                );
+            } else {
+                self.rab.receive_with(
+                    i,
+                    self.poses,
+                    self.walls,
+                    self.bodies,
+                    &mut agent.rab_rng,
+                    &mut agent.detections,
+                    rab,
+                );
+            }
             (raw, ir.heading_sin_cos())
         });
         agent.readings.clear();

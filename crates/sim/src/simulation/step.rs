@@ -64,6 +64,7 @@ impl Simulation {
             bodies: &self.bodies,
             poses: &self.poses,
             dt,
+            time_s: self.steps as f64 * dt,
         };
         // the view is built field by field (not `self.view()`): agents and states
         // are borrowed mutably beside it

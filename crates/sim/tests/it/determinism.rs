@@ -4,7 +4,7 @@
 use crate::common::*;
 use std::f64::consts::PI;
 use wallfollow_control::{Braitenberg, BraitenbergParams, WallFollow, WallFollowParams};
-use wallfollow_sim::{Pose, Provenance, RobotSpec, Simulation, WorldSpec};
+use wallfollow_sim::{BoardParams, Pose, Provenance, RabReception, RobotSpec, Simulation, WorldSpec};
 
 /// SplitMix64 (benchmark.md: headings from SplitMix64 seeded with 42).
 fn splitmix64(state: &mut u64) -> u64 {
@@ -68,6 +68,11 @@ fn fingerprint(sim: &Simulation) -> Vec<u64> {
                 Provenance::Corner(id) => (3 << 40) | (u64::from(id.wall) << 16) | u64::from(id.segment),
                 Provenance::Body(j) => (4 << 40) | u64::from(j),
             });
+        }
+        for f in sim.board_frames(i) {
+            out.extend(f.peaks.map(f64::to_bits));
+            out.extend([f.range_raw, f.max_peak, f.bearing_rad, f.decoded_at_s].map(f64::to_bits));
+            out.push(u64::from(f.max_sensor));
         }
     }
     out
@@ -175,4 +180,38 @@ fn step_n_is_n_steps_on_any_thread_count() {
         assert_eq!(sim.steps(), 40);
         assert_eq!(fingerprint(&sim), one[39], "step_n on {threads} threads");
     }
+}
+
+/// The board reception model (frames, collisions, queue) is as deterministic: the
+/// same on 1, 2 and 3 threads, for Braitenberg robots and for wall followers.
+#[test]
+fn the_board_model_is_bit_identical_across_threads() {
+    let mut spec = benchmark_world(150, 4);
+    spec.rab.reception = RabReception::Board(BoardParams::default());
+    let (one, sim) = run_sim(&spec, 1, 40);
+    let frames: usize = (0..spec.robots.len()).map(|i| sim.board_frames(i).len()).sum();
+    assert!(frames > 0, "boards decode frames");
+    assert_eq!(frames, (0..spec.robots.len()).map(|i| sim.detections(i).len()).sum::<usize>());
+    for threads in [2, 3] {
+        assert_eq!(first_difference(&one, &run(&spec, threads, 40)), None, "1 thread vs {threads}");
+    }
+    let ideal = run(&benchmark_world(150, 4), 1, 40);
+    assert_ne!(ideal[5], one[5], "the board model reads otherwise than the ideal one");
+    let make = || -> Vec<wallfollow_sim::BoxedController> {
+        spec.robots.iter().map(|_| boxed(WallFollow::new(WallFollowParams::default()))).collect()
+    };
+    let mut runs = Vec::new();
+    for threads in [1, 2] {
+        let mut sim = Simulation::new(&spec, make()).unwrap();
+        sim.set_threads(threads);
+        runs.push(
+            (0..30)
+                .map(|_| {
+                    sim.step();
+                    fingerprint(&sim)
+                })
+                .collect::<Vec<_>>(),
+        );
+    }
+    assert_eq!(first_difference(&runs[0], &runs[1]), None, "wall followers, 1 vs 2 threads");
 }
