@@ -12,7 +12,9 @@ use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use wallfollow_campaign::{self as sweep, SweepError};
-use wallfollow_experiment::report::paper::{run_paper_study, write_paper_report};
+use wallfollow_experiment::report::paper::{
+    board_overrides, run_paper_study, run_paper_study_with, write_paper_report_with,
+};
 use wallfollow_experiment::report::{ReportError, bench, compare, performance as perf};
 use wallfollow_experiment::run::{RunOptions, run_to_dir_until};
 use wallfollow_experiment::scenario::{self, ScenarioError};
@@ -131,8 +133,9 @@ enum Bench {
 enum Report {
     /// The paper's findings (sections 4.2-4.4): runs paper-fig4 and three variants of
     /// paper-fig5 over several seeds, checks each finding and writes
-    /// DOCS/paper-report.md and DOCS/figures/paper-fig{4,5}.{svg,png}.
-    /// Exits 1 if a finding does not hold.
+    /// DOCS/paper-report.md and DOCS/figures/paper-fig{4,5}.{svg,png}; the same
+    /// runs again with the board reception model, reported beside them.
+    /// Exits 1 if a finding does not hold with the ideal (default) model.
     Paper {
         /// Directory holding paper-fig4.toml and paper-fig5.toml.
         #[arg(long, default_value = "scenarios", value_name = "DIR")]
@@ -356,9 +359,18 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 anyhow::bail!("--seeds: give at least one seed");
             }
             let study = run_paper_study(&scenarios, &seeds)?;
+            let board = run_paper_study_with(&scenarios, &seeds, &board_overrides())?;
             let seed_list: Vec<String> = seeds.iter().map(u64::to_string).collect();
             let command = format!("wallfollow report paper --seeds {}", seed_list.join(","));
-            let findings = write_paper_report(&study, &scenarios, &docs, &command)?;
+            let findings = write_paper_report_with(&study, Some(&board), &scenarios, &docs, &command)?;
+            for f in board.findings() {
+                println!(
+                    "[board model: {}] {}: {}",
+                    if f.holds { "holds" } else { "fails" },
+                    f.id,
+                    f.evidence
+                );
+            }
             let mut failed = 0;
             for f in &findings {
                 println!("[{}] {}: {}", if f.holds { "holds" } else { "FAILS" }, f.id, f.evidence);

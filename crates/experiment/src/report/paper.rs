@@ -61,15 +61,33 @@ pub struct PaperStudy {
 /// Runs paper-fig4 and the paper-fig5 variants from `scenarios` over `seeds`, in
 /// parallel (each run is independent and deterministic).
 pub fn run_paper_study(scenarios: &Path, seeds: &[u64]) -> Result<PaperStudy, ReportError> {
+    run_paper_study_with(scenarios, seeds, &[])
+}
+
+/// The overrides that select the board reception model (docs/model.md, "The board
+/// reception model").
+pub fn board_overrides() -> Vec<Override> {
+    vec![Override { path: "media.rab.reception".into(), value: "board".into() }]
+}
+
+/// [`run_paper_study`] with `extra` overrides applied to every run after the
+/// variant's own (e.g. [`board_overrides`]).
+pub fn run_paper_study_with(
+    scenarios: &Path,
+    seeds: &[u64],
+    extra: &[Override],
+) -> Result<PaperStudy, ReportError> {
     let fig4_path = scenarios.join("paper-fig4.toml");
     let fig5_path = scenarios.join("paper-fig5.toml");
     let mut jobs: Vec<Scenario> = Vec::new();
     for &seed in seeds {
-        jobs.push(scenario::load(&fig4_path, &[], Some(seed))?);
+        jobs.push(scenario::load(&fig4_path, extra, Some(seed))?);
     }
     for v in Variant::ALL {
+        let mut set = v.overrides();
+        set.extend_from_slice(extra);
         for &seed in seeds {
-            jobs.push(scenario::load(&fig5_path, &v.overrides(), Some(seed))?);
+            jobs.push(scenario::load(&fig5_path, &set, Some(seed))?);
         }
     }
     let mut results: Vec<RunResult> =
@@ -265,6 +283,19 @@ pub fn write_paper_report(
     docs: &Path,
     command: &str,
 ) -> Result<Vec<Finding>, ReportError> {
+    write_paper_report_with(study, None, scenarios, docs, command)
+}
+
+/// [`write_paper_report`], with the same findings measured on the board reception
+/// model (`board`, same seeds) beside the ideal model's, and the board model's
+/// tables. The findings returned are the ideal model's.
+pub fn write_paper_report_with(
+    study: &PaperStudy,
+    board: Option<&PaperStudy>,
+    scenarios: &Path,
+    docs: &Path,
+    command: &str,
+) -> Result<Vec<Finding>, ReportError> {
     let io = |path: &Path| {
         let path = path.to_path_buf();
         move |source| ReportError::Io { path, source }
@@ -291,17 +322,39 @@ pub fn write_paper_report(
          deviation over seeds unless marked. Metric definitions: [model.md](model.md#metrics).\n",
         seeds.join(", ")
     );
-    let _ =
-        writeln!(md, "## Findings\n\n| | paper (sections 4.2-4.4) | measured | holds |\n|---|---|---|---|");
-    for f in &findings {
-        let _ = writeln!(
-            md,
-            "| {} | {} | {} | {} |",
-            f.id,
-            f.claim,
-            f.evidence,
-            if f.holds { "yes" } else { "**no**" }
-        );
+    let yes = |h: bool| if h { "yes" } else { "**no**" };
+    match board.map(PaperStudy::findings) {
+        None => {
+            let _ = writeln!(
+                md,
+                "## Findings\n\n| | paper (sections 4.2-4.4) | measured | holds |\n|---|---|---|---|"
+            );
+            for f in &findings {
+                let _ = writeln!(md, "| {} | {} | {} | {} |", f.id, f.claim, f.evidence, yes(f.holds));
+            }
+        }
+        Some(bf) => {
+            let _ = writeln!(
+                md,
+                "## Findings\n\nMeasured with the ideal reception model (every copy a separate detection, the \
+                 default) and with the board model (`media.rab.reception = \"board\"`: one blended reading per \
+                 decoded frame, collisions; [model.md](model.md#the-board-reception-model)), same seeds.\n\n\
+                 | | paper (sections 4.2-4.4) | measured, ideal model | holds | measured, board model | holds |\n\
+                 |---|---|---|---|---|---|"
+            );
+            for (f, b) in findings.iter().zip(&bf) {
+                let _ = writeln!(
+                    md,
+                    "| {} | {} | {} | {} | {} | {} |",
+                    f.id,
+                    f.claim,
+                    f.evidence,
+                    yes(f.holds),
+                    b.evidence,
+                    yes(b.holds)
+                );
+            }
+        }
     }
     let _ =
         writeln!(md, "\n## Fig. 4: one robot following the walls\n\n![paper-fig4](figures/paper-fig4.png)\n");
@@ -345,9 +398,58 @@ pub fn write_paper_report(
         );
     }
     let _ = writeln!(md);
+    if let Some(b) = board {
+        write_tables(&mut md, b, " (board model)");
+    }
     let path = docs.join("paper-report.md");
     wallfollow_fsio::write_atomic(&path, md.as_bytes()).map_err(io(&path))?;
     Ok(findings)
+}
+
+/// The leader's and the follower's tables of `study`, headed with `which`.
+fn write_tables(md: &mut String, study: &PaperStudy, which: &str) {
+    let _ = writeln!(md, "\n## Fig. 4{which}\n\n| leader | mean ± sd |\n|---|---|");
+    for (key, qualifier) in [
+        ("laps", " in 120 s"),
+        ("contacts", ""),
+        ("straight_wall_distance_error_rms_m", ""),
+        ("wall_distance_error_rms_m", ", all"),
+        ("wall_distance_error_max_m", ", all"),
+        ("zigzag_rms_m", ""),
+        ("min_clearance_m", ""),
+    ] {
+        let v = values(&study.fig4, "leader", key);
+        let scale = metrics::metric(key).scale;
+        let _ = writeln!(md, "| {} | {} |", row_label(key, qualifier), cell(&v, key, scale));
+    }
+    let _ = write!(md, "\n## Fig. 5{which}\n\n| follower |");
+    for v in Variant::ALL {
+        let _ = write!(md, " {} |", v.label());
+    }
+    let _ = writeln!(md, "\n|---|---|---|---|");
+    for key in FOLLOWER_ROWS.iter().copied().chain(["target_lost_fraction"]) {
+        let scale = metrics::metric(key).scale;
+        let _ = write!(md, "| {} |", row_label(key, ""));
+        for v in Variant::ALL {
+            let _ = write!(md, " {} |", cell(&values(study.v(v), "follower", key), key, scale));
+        }
+        let _ = writeln!(md);
+    }
+    for (key, label) in [
+        ("straight_wall_distance_error_rms_m", "leader: straight wall distance error RMS (mm)"),
+        ("contacts", "leader: contacts, largest"),
+    ] {
+        let _ = write!(md, "| {label} |");
+        for v in Variant::ALL {
+            let vals = values(study.v(v), "leader", key);
+            let _ = write!(
+                md,
+                " {} |",
+                if key == "contacts" { cell(&vals, key, 1.0) } else { cell(&vals, "x", 1e3) }
+            );
+        }
+        let _ = writeln!(md);
+    }
 }
 
 fn unit_suffix(unit: &str) -> String {

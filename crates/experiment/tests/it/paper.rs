@@ -137,3 +137,30 @@ fn same_seed_same_run_other_seed_other_run() {
     assert_eq!(a.paths, b.paths);
     assert_ne!(a.paths, c.paths);
 }
+
+/// The board reception model: the paper report measures the findings on it too,
+/// beside the ideal model's, and the leader still follows the walls on it (its own
+/// frames bounced off the walls: two laps of Fig. 4, no contact).
+#[test]
+fn the_report_measures_the_board_model_beside_the_ideal_one() {
+    use wallfollow_experiment::report::paper::{
+        board_overrides, run_paper_study_with, write_paper_report_with,
+    };
+    let board = run_paper_study_with(&scenarios(), &[1], &board_overrides()).expect("board study runs");
+    for r in &board.fig4 {
+        assert_eq!(r.metric("leader", "contacts"), Some(0.0));
+        assert!(r.metric("leader", "laps").expect("laps") >= 2.0);
+    }
+    let ideal_zz = study().fig5[0][0].metric("follower", "zigzag_rms_m");
+    assert_ne!(board.fig5[0][0].metric("follower", "zigzag_rms_m"), ideal_zz, "the board model was used");
+    let dir = std::env::temp_dir().join(format!("wf-paper-board-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    write_paper_report_with(study(), Some(&board), &scenarios(), &dir, "test").expect("report written");
+    let md = std::fs::read_to_string(dir.join("paper-report.md")).expect("report");
+    assert!(md.contains("| measured, ideal model | holds | measured, board model | holds |"), "{md}");
+    assert!(md.contains("## Fig. 5 (board model)"));
+    for f in board.findings() {
+        assert!(md.contains(&f.evidence), "finding {} of the board model is reported", f.id);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
