@@ -108,6 +108,15 @@ enum Command {
     },
 }
 
+/// `bench swarm --reception`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+enum ReceptionArg {
+    /// Every copy of a message is a separate detection.
+    Ideal,
+    /// The e-RandB board model with its default parameters.
+    Board,
+}
+
 #[derive(Subcommand, Debug)]
 enum Bench {
     /// The swarm workload of the Enki/ARGoS comparison (docs/performance.md):
@@ -126,6 +135,10 @@ enum Bench {
         /// Every robot also emits and receives range & bearing messages (reflections on).
         #[arg(long)]
         rab: bool,
+        /// The range & bearing reception model (with --rab): `ideal` (every copy a
+        /// detection) or `board` (the e-RandB board's frames; docs/model.md).
+        #[arg(long, value_enum, default_value_t = ReceptionArg::Ideal, requires = "rab")]
+        reception: ReceptionArg,
     },
 }
 
@@ -321,11 +334,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::Bench { which: Bench::Swarm { robots, sim_seconds, threads, rab } } => {
+        Command::Bench { which: Bench::Swarm { robots, sim_seconds, threads, rab, reception } } => {
             if robots == 0 || !(sim_seconds.is_finite() && sim_seconds > 0.0) {
                 anyhow::bail!("--robots must be >= 1 and --sim-seconds > 0");
             }
-            let report = bench::swarm(robots, sim_seconds, capped("--threads", threads), rab)?;
+            let board = reception == ReceptionArg::Board;
+            let report = bench::swarm_with(robots, sim_seconds, capped("--threads", threads), rab, board)?;
             println!("{}", serde_json::to_string(&report)?);
             Ok(())
         }

@@ -45,6 +45,27 @@ fn zero_threads_or_jobs_exit_2_naming_the_flag() {
         &wallfollow(["bench", "swarm", "--robots", "2", "--threads", "0"]),
         &["--threads", "at least 1"],
     );
+    // the reception model needs --rab, and is ideal or board
+    assert_one_line_exit_2(
+        &wallfollow(["bench", "swarm", "--robots", "2", "--reception", "board"]),
+        &["--rab"],
+    );
+    assert_one_line_exit_2(
+        &wallfollow(["bench", "swarm", "--robots", "2", "--rab", "--reception", "boardd"]),
+        &["--reception", "boardd"],
+    );
+    let o = wallfollow([
+        "bench",
+        "swarm",
+        "--robots",
+        "4",
+        "--sim-seconds",
+        "0.5",
+        "--rab",
+        "--reception",
+        "board",
+    ]);
+    assert!(o.status.success() && stdout(&o).starts_with("{\"board\":true,"), "{}", stdout(&o));
     let spec = spec(&tmp, 1, 0.5);
     let o = wallfollow([
         "sweep",

@@ -7,8 +7,8 @@ use serde::{Deserialize, Serialize};
 use std::time::Instant;
 use wallfollow_control::{Braitenberg, BraitenbergParams};
 use wallfollow_sim::{
-    BodyParams, BoxedController, IrParams, Pose, RabParams, RobotSpec, SimError, Simulation, Vec2, WallSpec,
-    WorldSpec,
+    BodyParams, BoxedController, IrParams, Pose, RabParams, RabReception, RobotSpec, SimError, Simulation,
+    Vec2, WallSpec, WorldSpec,
 };
 
 /// Grid spacing of the layout, m (benchmark.md).
@@ -55,6 +55,11 @@ pub fn layout(n: usize) -> (f64, Vec<Pose>) {
 /// The benchmark world: `n` robots, 4 walls, IR only unless `rab` is set (then every
 /// robot emits and receives, reflections on).
 pub fn world(n: usize, rab: bool, seed: u64) -> WorldSpec {
+    world_with(n, rab, seed, RabReception::Ideal)
+}
+
+/// [`world`] with the range & bearing reception model `reception`.
+pub fn world_with(n: usize, rab: bool, seed: u64, reception: RabReception) -> WorldSpec {
     let (side, poses) = layout(n);
     let corners = [Vec2::new(0.0, 0.0), Vec2::new(side, 0.0), Vec2::new(side, side), Vec2::new(0.0, side)];
     WorldSpec {
@@ -72,7 +77,7 @@ pub fn world(n: usize, rab: bool, seed: u64) -> WorldSpec {
         dt_s: DT_S,
         seed,
         ir: IrParams::default(),
-        rab: RabParams { enabled: rab, ..RabParams::default() },
+        rab: RabParams { enabled: rab, reception, ..RabParams::default() },
     }
 }
 
@@ -100,6 +105,9 @@ pub fn peak_rss_bytes() -> u64 {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SwarmReport {
+    /// Whether the range & bearing board reception model was used (`--reception
+    /// board`; false: the ideal model).
+    pub board: bool,
     /// Contacts summed over the robots (bumps into walls or bodies).
     pub contacts: u64,
     /// Range & bearing detections a robot receives per step (0 without `rab`).
@@ -129,8 +137,21 @@ pub struct SwarmReport {
 /// Runs the workload: `n` robots for `sim_seconds` simulated seconds on `threads`
 /// threads, with range & bearing if `rab`.
 pub fn swarm(n: usize, sim_seconds: f64, threads: usize, rab: bool) -> Result<SwarmReport, SimError> {
+    swarm_with(n, sim_seconds, threads, rab, false)
+}
+
+/// [`swarm`] with the board reception model (default parameters) if `board`, else
+/// the ideal one.
+pub fn swarm_with(
+    n: usize,
+    sim_seconds: f64,
+    threads: usize,
+    rab: bool,
+    board: bool,
+) -> Result<SwarmReport, SimError> {
+    let reception = if board { RabReception::Board(Default::default()) } else { RabReception::Ideal };
     let start = Instant::now();
-    let spec = world(n, rab, 1);
+    let spec = world_with(n, rab, 1, reception);
     let mut sim = Simulation::new(&spec, controllers(n))?;
     sim.set_threads(threads);
     let steps = (sim_seconds / DT_S).round().max(1.0) as u64;
@@ -147,6 +168,7 @@ pub fn swarm(n: usize, sim_seconds: f64, threads: usize, rab: bool) -> Result<Sw
     let wall_s = start.elapsed().as_secs_f64();
     let contacts: u64 = sim.states().iter().map(|s| s.contacts).sum();
     Ok(SwarmReport {
+        board,
         robots: n,
         steps,
         sim_seconds: steps as f64 * DT_S,
@@ -183,6 +205,9 @@ mod tests {
         let r = swarm(16, 1.0, 1, true).unwrap();
         assert_eq!((r.robots, r.steps, r.threads, r.rab), (16, 10, 1, true));
         assert!(r.robot_steps_per_s > 0.0 && r.messages_per_robot_step > 0.0);
+        let b = swarm_with(16, 1.0, 1, true, true).unwrap();
+        assert!(b.board && !r.board && b.messages_per_robot_step > 0.0);
+        assert_ne!(b.messages_per_robot_step, r.messages_per_robot_step, "one reading per frame");
     }
 
     #[test]
@@ -193,7 +218,7 @@ mod tests {
         let mut sorted = keys.clone();
         sorted.sort_unstable();
         assert_eq!(keys, sorted, "the keys of the line stay alphabetical: {line}");
-        assert_eq!(keys.len(), 12);
+        assert_eq!(keys.len(), 13);
         let back: SwarmReport = serde_json::from_str(&line).unwrap();
         assert_eq!(back, r);
         assert!(

@@ -402,14 +402,18 @@ impl Board {
     ) -> Option<([f64; N_RX], Firmware)> {
         let a = air[ai];
         let own = &signals[a.signal].peaks;
+        // `air` is sorted by start: the frames overlapping `a` are its neighbours
+        let busy = air[..ai].iter().rev().take_while(|b| a.start - b.start < dur);
+        if busy.into_iter().any(|b| b.signal != a.signal && b.start < a.start) {
+            return None; // the board was decoding b
+        }
         let mut decoded = [true; N_RX];
         let mut peaks = *own;
-        for (bi, b) in air.iter().enumerate() {
-            if bi == ai || b.signal == a.signal || (b.start - a.start).abs() >= dur {
+        let same_start = air[..ai].iter().rev().take_while(|b| b.start == a.start);
+        let later = air[ai + 1..].iter().take_while(|b| b.start - a.start < dur);
+        for b in same_start.chain(later) {
+            if b.signal == a.signal {
                 continue;
-            }
-            if b.start < a.start {
-                return None; // the board was decoding b
             }
             let other = &signals[b.signal].peaks;
             for i in 0..N_RX {
