@@ -34,6 +34,7 @@
 //! `scenarios/x.toml:12: robots.follower.track.target: unknown robot "leadr" (robots are: leader, follower)`.
 
 mod board;
+pub mod bounds;
 mod builtin;
 mod error;
 mod locate;

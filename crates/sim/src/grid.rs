@@ -36,14 +36,32 @@ pub struct GridShape {
 impl GridShape {
     /// A grid of cells of side `cell_m` covering the box `[lo, hi]`. The number of
     /// cells is capped (the cell grows) so that huge sparse boxes stay small.
+    ///
+    /// Any box gives a grid of 1 ..= `max_cells` cells (at most 2^32 - 1): a box
+    /// too large for the cell count (up to the largest finite coordinates), or
+    /// with a non-finite corner, gets one cell per side that fits (a single cell
+    /// if a corner is not finite, holding everything, as clamping puts every point
+    /// in it). Cell counts are computed in floating point, so no coordinate can
+    /// overflow them.
     pub fn covering(lo: Vec2, hi: Vec2, cell_m: f64, max_cells: usize) -> Self {
+        let max_cells = max_cells.clamp(1, u32::MAX as usize) as f64;
         let w = (hi.x - lo.x).max(0.0);
         let h = (hi.y - lo.y).max(0.0);
-        let mut cell = cell_m.max(1e-6);
+        let finite = lo.x.is_finite() && lo.y.is_finite() && w.is_finite() && h.is_finite();
+        if !finite {
+            let origin = Vec2::new(
+                if lo.x.is_finite() { lo.x } else { 0.0 },
+                if lo.y.is_finite() { lo.y } else { 0.0 },
+            );
+            return GridShape { origin, cell_m: f64::INFINITY, nx: 1, ny: 1, inv_cell: 0.0 };
+        }
+        let mut cell = if cell_m.is_finite() { cell_m.max(1e-6) } else { 1e-6 };
+        // at most ~1,800 rounds: the cell grows by 1.5 from 1e-6 m until it exceeds
+        // the box (< 1.8e308 m)
         loop {
-            let nx = (w / cell).floor() as u64 + 1;
-            let ny = (h / cell).floor() as u64 + 1;
-            if (nx * ny) as usize <= max_cells.max(1) {
+            let nx = (w / cell).floor() + 1.0;
+            let ny = (h / cell).floor() + 1.0;
+            if nx * ny <= max_cells {
                 return GridShape {
                     origin: lo,
                     cell_m: cell,
@@ -51,6 +69,9 @@ impl GridShape {
                     ny: ny as u32,
                     inv_cell: 1.0 / cell,
                 };
+            }
+            if !(cell * 1.5).is_finite() {
+                return GridShape { origin: lo, cell_m: f64::INFINITY, nx: 1, ny: 1, inv_cell: 0.0 };
             }
             cell *= 1.5;
         }
@@ -247,6 +268,34 @@ impl Grid {
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    /// Huge, non-finite and inverted boxes give a small grid whose queries work
+    /// (a coordinate of 1e19 once made a grid of 0 cells and an index panic).
+    #[test]
+    fn any_box_gives_a_small_usable_grid() {
+        let boxes = [
+            (Vec2::new(0.0, 0.0), Vec2::new(1.2, 1e19)),
+            (Vec2::new(-1e308, -1e308), Vec2::new(1e308, 1e308)),
+            (Vec2::new(0.0, 0.0), Vec2::new(f64::INFINITY, 1.0)),
+            (Vec2::new(f64::NAN, 0.0), Vec2::new(1.0, 1.0)),
+            (Vec2::new(f64::NEG_INFINITY, f64::NAN), Vec2::new(f64::NAN, f64::INFINITY)),
+            (Vec2::new(5.0, 5.0), Vec2::new(-5.0, -5.0)),
+        ];
+        for (lo, hi) in boxes {
+            for max_cells in [1, 64, 4_000_000] {
+                let shape = GridShape::covering(lo, hi, 0.2, max_cells);
+                assert!(!shape.is_empty() && shape.len() <= max_cells, "{lo:?} {hi:?}: {shape:?}");
+                let mut g = Grid::new(shape);
+                let pts = [Vec2::new(0.5, 0.5), Vec2::new(1e19, -1e19), Vec2::new(f64::NAN, f64::INFINITY)];
+                g.rebuild(pts.iter().map(|&p| (p, p)));
+                let mut seen = 0;
+                g.query(Vec2::new(-1e300, -1e300), Vec2::new(1e300, 1e300), |_| seen += 1);
+                assert_eq!(seen, pts.len(), "{lo:?} {hi:?}");
+                g.rebuild_points(pts.iter().copied());
+                g.point_spans(Vec2::new(f64::NAN, 0.0), Vec2::new(f64::INFINITY, 1.0), |_, _| {});
+            }
+        }
+    }
 
     proptest! {
         #[test]

@@ -256,3 +256,82 @@ fn sigterm_and_sigint_stop_a_run_and_leave_the_folder_as_it_was() {
         assert!(!has_temporaries(), "SIG{signal}: temporary files left");
     }
 }
+
+/// Issue #12, cases 1-3: inputs that made `run` panic (large coordinates), run
+/// for ever (huge gains, wheels, tiny axles, time steps, durations) or give NaN
+/// with exit 0 (a wheel of 1e308 m) are refused by validation: exit 2, one line
+/// naming the file, the `--set` and the field (with the robot), nothing written.
+#[test]
+fn the_issues_extreme_values_exit_2_and_write_nothing() {
+    let tmp = TempDir::new("extreme");
+    let out = tmp.join("out");
+    let cases: [(&str, &[&str], &str); 10] = [
+        (
+            "paper-fig4.toml",
+            &["arena.walls.0.points.2=[1.2, 1e19]"],
+            "arena.walls[0].points[2]: must be at most 1000 m",
+        ),
+        ("paper-fig5.toml", &["robots.leader.pose.0=1e19"], "robots.leader.pose: must be at most 1000 m"),
+        (
+            "paper-fig5.toml",
+            &["robots.leader.motor_gain=[1, 1e9]"],
+            "robots.leader.motor_gain: must be at most 10",
+        ),
+        (
+            "paper-fig5.toml",
+            &["robots.leader.body.axle_m=1e-12"],
+            "robots.leader.body.axle_m: must be at least 0.001 m",
+        ),
+        (
+            "paper-fig5.toml",
+            &["robots.leader.body.wheel_radius_m=1e9"],
+            "robots.leader.body.wheel_radius_m: must be at most 0.5 m",
+        ),
+        ("paper-fig5.toml", &["robots.leader.body.wheel_radius_m=1e300"], "got 1e300"),
+        ("paper-fig5.toml", &["robots.leader.body.wheel_radius_m=1e308"], "got 1e308"),
+        ("paper-fig5.toml", &["experiment.dt_s=5e-324"], "experiment.dt_s: must be at least 1e-4 s"),
+        ("paper-fig5.toml", &["experiment.duration_s=1e308"], "experiment.duration_s: must be at most 1e6 s"),
+        (
+            "paper-fig5.toml",
+            &["experiment.duration_s=1e6", "experiment.dt_s=1e-3"],
+            "more than the 100000000",
+        ),
+    ];
+    for (file, sets, part) in cases {
+        let scenario = shipped(file);
+        let mut args =
+            vec!["run".to_owned(), scenario.display().to_string(), "--out".into(), out.display().to_string()];
+        for s in sets {
+            args.extend(["--set".to_owned(), (*s).to_owned()]);
+        }
+        let o = wallfollow(&args);
+        let head = format!("error: {}: --set {}", scenario.display(), sets[0]);
+        assert_one_line_exit_2(&o, &[&head, part]);
+        assert!(!out.exists(), "{sets:?}: nothing is written on bad input");
+    }
+}
+
+/// The same physical values, inside their bounds but at the limits, run promptly
+/// (a few steps) and give finite numbers.
+#[test]
+fn values_at_the_bounds_run_a_few_steps_to_finite_results() {
+    let tmp = TempDir::new("at-bounds");
+    let fig5 = shipped("paper-fig5.toml");
+    for (i, set) in [
+        "robots.leader.motor_gain=[0.01, 10]",
+        "robots.leader.body.axle_m=0.001",
+        "robots.leader.body.wheel_radius_m=0.5",
+        "robots.leader.body.max_wheel_rad_s=100",
+        "robots.follower.track.kp_d=1e5",
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let out = tmp.join(format!("out{i}"));
+        run_ok(&fig5, &out, &["--set", "experiment.duration_s=0.2", "--set", set, "--no-plots"]);
+        let summary = String::from_utf8_lossy(&read(&out.join("summary.json"))).into_owned();
+        assert!(!summary.contains("null") && !summary.contains("NaN"), "{set}: {summary}");
+        let traj = String::from_utf8_lossy(&read(&out.join("trajectory.csv"))).into_owned();
+        assert!(!traj.contains("NaN") && !traj.contains("inf"), "{set}: {traj}");
+    }
+}

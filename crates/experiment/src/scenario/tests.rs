@@ -1223,3 +1223,136 @@ fn the_board_reception_model_and_its_keys() {
     assert_eq!(s.world.rab.reception, RabReception::Board(expect));
     assert_eq!(ok(BASE, &["media.rab.reception=\"ideal\""]).world.rab.reception, RabReception::Ideal);
 }
+
+// ---------------------------------------------------------------- bounds
+
+/// A third robot with the Braitenberg controller, for its table's rows.
+fn with_braitenberg() -> String {
+    format!("{BASE}\n[[robots]]\nname = \"bb\"\npose = [0.9, 0.6, 0.0]\ncontroller = \"braitenberg\"\n")
+}
+
+/// The `--set` path of a row of the bounds table, on [`with_braitenberg`]'s robots
+/// (`None` for the rows that are not one settable number).
+fn bound_path(field: &str) -> Option<String> {
+    let robot = if field.contains(".wall_follow.") || field.contains(".body.") {
+        "leader"
+    } else if field.contains(".track.") {
+        "follower"
+    } else {
+        "bb"
+    };
+    match field {
+        "robots" | "arena.walls[i].points[j]" | "robots.<name>.motor_gain" => None,
+        "robots.<name>.pose[0..1]" => Some("robots.leader.pose.0".into()),
+        "robots.<name>.pose[2]" => Some("robots.leader.pose.2".into()),
+        f => Some(f.replace("<name>", robot)),
+    }
+}
+
+/// Every row of the bounds table, set by `--set` just outside its range, is an
+/// error naming the field and the limit; at its limits (where the other checks
+/// allow) it loads. `--set` goes through the same validation as the file.
+#[test]
+fn every_bound_is_enforced_through_set() {
+    use super::bounds::{BOUNDS, Sign, fmt_num};
+    let text = with_braitenberg();
+    let mut checked = 0;
+    for b in BOUNDS {
+        let Some(path) = bound_path(b.field) else { continue };
+        let num = |v: f64| if b.sign == Sign::Integer { format!("{}", v as i64) } else { format!("{v:e}") };
+        let over = if b.max == 0.0 { 1.0 } else { b.max * 2.0 };
+        let mut outside = vec![over];
+        if b.min > 0.0 && b.sign != Sign::Integer {
+            outside.push(b.min / 2.0);
+        }
+        if b.min < 0.0 {
+            outside.push(b.min * 2.0);
+        }
+        for v in outside {
+            let set = format!("{path}={}", num(v));
+            let e = if b.field.contains(".board_") {
+                err(&text, &["media.rab.reception=\"board\"", set.as_str()])
+            } else {
+                err(&text, &[set.as_str()])
+            };
+            let msg = e.to_string();
+            let field = path.replace(".pose.0", ".pose").replace(".pose.2", ".pose");
+            assert_eq!(e.field(), Some(field.as_str()), "{set}: {msg}");
+            assert!(e.is_value_error(), "{set}: {msg}");
+            assert!(!msg.contains('\n'), "{msg}");
+            if b.sign != Sign::Integer || b.field.ends_with("max_messages") {
+                let limit = if v > b.max { b.max } else { b.min };
+                // the unit intervals keep their own message, `must be in [0, 1)`
+                assert!(
+                    msg.contains(&fmt_num(limit)) || msg.contains("must be in "),
+                    "{set}: {msg} should name the limit {}",
+                    fmt_num(limit)
+                );
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked > 55, "{checked}");
+    // the limits themselves are allowed
+    for set in [
+        "robots.leader.body.wheel_radius_m=0.5",
+        "robots.leader.body.wheel_radius_m=0.001",
+        "robots.leader.body.axle_m=0.001",
+        "robots.leader.motor_gain=[0.01, 10]",
+        "experiment.dt_s=1e-4",
+        "robots.leader.wall_follow.kp_r=-1e5",
+        "media.rab.range_m=100",
+    ] {
+        ok(&text, &[set]);
+    }
+    // the board's emission period: 0 or at least 1 ms
+    let board = "media.rab.reception=\"board\"";
+    ok(&text, &[board, "media.rab.board_emit_period_s=0"]);
+    ok(&text, &[board, "media.rab.board_emit_period_s=0.001"]);
+    let e = err(&text, &[board, "media.rab.board_emit_period_s=1e-9"]);
+    assert_eq!(e.field(), Some("media.rab.board_emit_period_s"), "{e}");
+    assert!(e.to_string().contains("must be 0 (the control period) or at least 0.001 s"), "{e}");
+}
+
+/// The cases of issue #12 that ran forever, panicked or gave NaN are refused.
+#[test]
+fn the_issues_extreme_values_are_refused() {
+    let cases = [
+        ("arena.walls.0.points.2=[1.2, 1e19]", "arena.walls[0].points[2]", "at most 1000 m"),
+        ("robots.leader.pose.0=1e19", "robots.leader.pose", "at most 1000 m"),
+        ("robots.leader.motor_gain=[1, 1e9]", "robots.leader.motor_gain", "at most 10"),
+        ("robots.leader.body.axle_m=1e-12", "robots.leader.body.axle_m", "at least 0.001 m"),
+        ("robots.leader.body.wheel_radius_m=1e9", "robots.leader.body.wheel_radius_m", "at most 0.5 m"),
+        ("robots.leader.body.wheel_radius_m=1e308", "robots.leader.body.wheel_radius_m", "got 1e308"),
+        ("experiment.dt_s=5e-324", "experiment.dt_s", "at least 1e-4 s"),
+        ("experiment.duration_s=1e308", "experiment.duration_s", "at most 1e6 s"),
+    ];
+    for (set, field, part) in cases {
+        let e = err(BASE, &[set]);
+        assert_eq!(e.field(), Some(field), "{set}: {e}");
+        assert!(e.to_string().contains(part), "{set}: {e}");
+    }
+    // the step cap, under the duration's own bound
+    let e = err(BASE, &["experiment.duration_s=1e6", "experiment.dt_s=1e-3"]);
+    assert_eq!(e.field(), Some("experiment.duration_s"), "{e}");
+    assert!(e.to_string().contains("1e9 steps") && e.to_string().contains("100000000"), "{e}");
+}
+
+/// The robot count's bound.
+#[test]
+fn too_many_robots_are_refused() {
+    use std::fmt::Write as _;
+    let mut text = String::from(
+        "name = \"many\"\n[experiment]\nduration_s = 1.0\nseed = 1\n[[arena.walls]]\npoints = [[0, 0], [1, 0]]\n",
+    );
+    for i in 0..100_001 {
+        let _ = write!(
+            text,
+            "[[robots]]\nname = \"r{i}\"\npose = [{}, 5, 0]\ncontroller = \"braitenberg\"\n",
+            i % 1000
+        );
+    }
+    let e = err(&text, &[]);
+    assert_eq!(e.field(), Some("robots"), "{e}");
+    assert!(e.to_string().contains("at most 100000 robots"), "{e}");
+}

@@ -11,6 +11,7 @@ use wallfollow_sim::{
     BodyParams, IrParams, Pose, RabParams, RangeNoise, RobotSpec, Segment, Vec2, WallSpec, WorldSpec,
 };
 
+use super::bounds::{self, Sign, b};
 use super::locate::{Context, FieldPath};
 use super::raw::{
     RawBody, RawBraitenberg, RawRab, RawRobot, RawScenario, RawTrack, RawTracker, RawWallFollow,
@@ -78,6 +79,32 @@ pub(crate) fn opt(
 ) -> Result<f64> {
     match v {
         Some(v) => check(ctx, path, v),
+        None => Ok(default),
+    }
+}
+
+/// `v` checked against the row `key` of the bounds table: its sign rule first
+/// (`must be a finite number > 0, …`), then its range.
+pub(crate) fn check(ctx: &Context<'_>, path: &FieldPath, v: f64, key: &str) -> Result<f64> {
+    let Some(b) = bounds::bound(key) else { return finite(ctx, path, v) };
+    let v = match b.sign {
+        Sign::Positive => positive(ctx, path, v)?,
+        Sign::NonNegative => non_negative(ctx, path, v)?,
+        Sign::Any | Sign::Integer => finite(ctx, path, v)?,
+    };
+    if b.contains(v) { Ok(v) } else { Err(ctx.error(path, b.message(v))) }
+}
+
+/// `v` checked against the row `key` of the bounds table, `default` if absent.
+pub(crate) fn num(
+    ctx: &Context<'_>,
+    path: &FieldPath,
+    v: Option<f64>,
+    default: f64,
+    key: &str,
+) -> Result<f64> {
+    match v {
+        Some(v) => check(ctx, path, v, key),
         None => Ok(default),
     }
 }
@@ -168,7 +195,7 @@ pub(crate) fn build(
 
     // [experiment]
     let ep = root.k("experiment");
-    let duration_s = positive(ctx, &ep.k("duration_s"), raw.experiment.duration_s)?;
+    let duration_s = check(ctx, &ep.k("duration_s"), raw.experiment.duration_s, b!("experiment.duration_s"))?;
     let file_seed = integer(ctx, &ep.k("seed"), &raw.experiment.seed, 0, i64::MAX, "an integer >= 0")?;
     let dt_s = match raw.experiment.dt_s {
         Some(dt) => {
@@ -179,7 +206,7 @@ pub(crate) fn build(
                     format!("must not exceed experiment.duration_s ({duration_s} s), got {dt}"),
                 ));
             }
-            dt
+            check(ctx, &ep.k("dt_s"), dt, b!("experiment.dt_s"))?
         }
         None if DEFAULT_DT_S > duration_s => {
             return Err(ctx.error(
@@ -191,6 +218,17 @@ pub(crate) fn build(
         }
         None => DEFAULT_DT_S,
     };
+    let steps = (duration_s / dt_s).round();
+    if steps > bounds::MAX_STEPS as f64 {
+        return Err(ctx.error(
+            &ep.k("duration_s"),
+            format!(
+                "gives {} steps at dt_s = {dt_s} s, more than the {} a run may have (37 days at 32 ms)",
+                bounds::fmt_num(steps),
+                bounds::MAX_STEPS
+            ),
+        ));
+    }
 
     // [[arena.walls]]
     let wp = root.k("arena").k("walls");
@@ -214,6 +252,9 @@ pub(crate) fn build(
                     ctx.error(&pp.i(j), format!("coordinates must be finite, got {}", fmt_point(&p.0)))
                 );
             }
+            for v in p.iter() {
+                check(ctx, &pp.i(j), *v, b!("arena.walls[i].points[j]"))?;
+            }
         }
         let points = raw_wall.points.iter().map(|p| Vec2::new(p[0], p[1])).collect();
         walls.push(WallSpec { points, closed: raw_wall.closed });
@@ -225,10 +266,10 @@ pub(crate) fn build(
     if raw_robots.is_empty() {
         return Err(ctx.error(&rp, "the scenario has no robots: add at least one [[robots]]"));
     }
-    if raw_robots.len() > RobotId::MAX as usize {
-        return Err(
-            ctx.error(&rp, format!("at most {} robots, got {}", RobotId::MAX as usize, raw_robots.len()))
-        );
+    if let Some(b) = bounds::bound(b!("robots"))
+        && !b.contains(raw_robots.len() as f64)
+    {
+        return Err(ctx.error(&rp, b.message(raw_robots.len() as f64)));
     }
     let names: Vec<&str> = raw_robots.iter().map(|r| r.name.as_str()).collect();
     for (i, name) in names.iter().enumerate() {
@@ -262,18 +303,19 @@ pub(crate) fn build(
     // [sensors.ir]
     let ir_raw = raw.sensors.ir.unwrap_or_default();
     let mut ir = IrParams::default();
-    ir.noise_scale = opt(
+    ir.noise_scale = num(
         ctx,
         &root.k("sensors").k("ir").k("noise_scale"),
         ir_raw.noise_scale,
         ir.noise_scale,
-        non_negative,
+        b!("sensors.ir.noise_scale"),
     )?;
     let br_path = root.k("sensors").k("ir").k("body_reflection");
     ir.body_reflection = opt(ctx, &br_path, ir_raw.body_reflection, ir.body_reflection, positive)?;
     if ir.body_reflection > 1.0 {
         return Err(ctx.error(&br_path, format!("must be in (0, 1], got {}", ir.body_reflection)));
     }
+    check(ctx, &br_path, ir.body_reflection, b!("sensors.ir.body_reflection"))?;
 
     // [media.rab]
     let rab = rab(ctx, &root.k("media").k("rab"), &raw.media.rab.unwrap_or_default())?;
@@ -286,15 +328,21 @@ pub(crate) fn build(
 fn body(ctx: &Context<'_>, bp: &FieldPath, raw: &RawBody) -> Result<BodyParams> {
     let d = BodyParams::default();
     Ok(BodyParams {
-        radius_m: opt(ctx, &bp.k("radius_m"), raw.radius_m, d.radius_m, positive)?,
-        wheel_radius_m: opt(ctx, &bp.k("wheel_radius_m"), raw.wheel_radius_m, d.wheel_radius_m, positive)?,
-        axle_m: opt(ctx, &bp.k("axle_m"), raw.axle_m, d.axle_m, positive)?,
-        max_wheel_rad_s: opt(
+        radius_m: num(ctx, &bp.k("radius_m"), raw.radius_m, d.radius_m, b!("robots.<name>.body.radius_m"))?,
+        wheel_radius_m: num(
+            ctx,
+            &bp.k("wheel_radius_m"),
+            raw.wheel_radius_m,
+            d.wheel_radius_m,
+            b!("robots.<name>.body.wheel_radius_m"),
+        )?,
+        axle_m: num(ctx, &bp.k("axle_m"), raw.axle_m, d.axle_m, b!("robots.<name>.body.axle_m"))?,
+        max_wheel_rad_s: num(
             ctx,
             &bp.k("max_wheel_rad_s"),
             raw.max_wheel_rad_s,
             d.max_wheel_rad_s,
-            positive,
+            b!("robots.<name>.body.max_wheel_rad_s"),
         )?,
     })
 }
@@ -313,12 +361,18 @@ fn robot(
             ctx.error(&p.k("pose"), format!("must be finite [x, y, heading], got {}", fmt_point(&r.pose.0)))
         );
     }
+    check(ctx, &p.k("pose"), r.pose[0], b!("robots.<name>.pose[0..1]"))?;
+    check(ctx, &p.k("pose"), r.pose[1], b!("robots.<name>.pose[0..1]"))?;
+    check(ctx, &p.k("pose"), r.pose[2], b!("robots.<name>.pose[2]"))?;
     let motor_gain = r.motor_gain.map_or([1.0, 1.0], |g| g.0);
     if !motor_gain.iter().all(|g| g.is_finite() && *g > 0.0) {
         return Err(ctx.error(
             &p.k("motor_gain"),
             format!("both gains must be finite numbers > 0, got {}", fmt_point(&motor_gain)),
         ));
+    }
+    for g in motor_gain {
+        check(ctx, &p.k("motor_gain"), g, b!("robots.<name>.motor_gain"))?;
     }
     let color = r.color.as_deref().map(|c| parse_color(ctx, &p.k("color"), c)).transpose()?;
     let body = body(ctx, &p.k("body"), r.body.as_ref().unwrap_or(&RawBody::default()))?;
@@ -379,22 +433,40 @@ pub(crate) fn wall_follow(
     };
     Ok(WallFollowParams {
         side,
-        distance_m: opt(ctx, &p.k("distance_m"), raw.distance_m, d.distance_m, positive)?,
+        distance_m: num(
+            ctx,
+            &p.k("distance_m"),
+            raw.distance_m,
+            d.distance_m,
+            b!("robots.<name>.wall_follow.distance_m"),
+        )?,
         body_radius_m: body.radius_m,
-        forward_rad_s: opt(ctx, &p.k("forward_rad_s"), raw.forward_rad_s, d.forward_rad_s, finite)?,
-        kp_phi: opt(ctx, &p.k("kp_phi"), raw.kp_phi, d.kp_phi, finite)?,
-        kd_phi: opt(ctx, &p.k("kd_phi"), raw.kd_phi, d.kd_phi, finite)?,
-        kp_r: opt(ctx, &p.k("kp_r"), raw.kp_r, d.kp_r, finite)?,
-        kd_r: opt(ctx, &p.k("kd_r"), raw.kd_r, d.kd_r, finite)?,
+        forward_rad_s: num(
+            ctx,
+            &p.k("forward_rad_s"),
+            raw.forward_rad_s,
+            d.forward_rad_s,
+            b!("robots.<name>.wall_follow.forward_rad_s"),
+        )?,
+        kp_phi: num(ctx, &p.k("kp_phi"), raw.kp_phi, d.kp_phi, b!("robots.<name>.wall_follow.kp_phi"))?,
+        kd_phi: num(ctx, &p.k("kd_phi"), raw.kd_phi, d.kd_phi, b!("robots.<name>.wall_follow.kd_phi"))?,
+        kp_r: num(ctx, &p.k("kp_r"), raw.kp_r, d.kp_r, b!("robots.<name>.wall_follow.kp_r"))?,
+        kd_r: num(ctx, &p.k("kd_r"), raw.kd_r, d.kd_r, b!("robots.<name>.wall_follow.kd_r"))?,
         max_wheel_rad_s: body.max_wheel_rad_s,
-        search_turn_rad_s: opt(
+        search_turn_rad_s: num(
             ctx,
             &p.k("search_turn_rad_s"),
             raw.search_turn_rad_s,
             d.search_turn_rad_s,
-            finite,
+            b!("robots.<name>.wall_follow.search_turn_rad_s"),
         )?,
-        lost_hold_s: opt(ctx, &p.k("lost_hold_s"), raw.lost_hold_s, d.lost_hold_s, non_negative)?,
+        lost_hold_s: num(
+            ctx,
+            &p.k("lost_hold_s"),
+            raw.lost_hold_s,
+            d.lost_hold_s,
+            b!("robots.<name>.wall_follow.lost_hold_s"),
+        )?,
         ..d
     })
 }
@@ -410,30 +482,48 @@ fn tracker(
 ) -> Result<TargetTrackerParams> {
     let Some(raw) = raw else { return Ok(*d) };
     Ok(TargetTrackerParams {
-        bearing_sigma_rad: opt(
+        bearing_sigma_rad: num(
             ctx,
             &p.k("bearing_sigma_rad"),
             raw.bearing_sigma_rad,
             d.bearing_sigma_rad,
-            positive,
+            b!("robots.<name>.track.tracker.bearing_sigma_rad"),
         )?,
-        log_range_sigma: opt(ctx, &p.k("log_range_sigma"), raw.log_range_sigma, d.log_range_sigma, positive)?,
-        gate: opt(ctx, &p.k("gate"), raw.gate, d.gate, positive)?,
-        accel_sigma: opt(ctx, &p.k("accel_sigma"), raw.accel_sigma, d.accel_sigma, positive)?,
-        coast_limit_s: opt(ctx, &p.k("coast_limit_s"), raw.coast_limit_s, d.coast_limit_s, non_negative)?,
-        body_return_margin_m: opt(
+        log_range_sigma: num(
+            ctx,
+            &p.k("log_range_sigma"),
+            raw.log_range_sigma,
+            d.log_range_sigma,
+            b!("robots.<name>.track.tracker.log_range_sigma"),
+        )?,
+        gate: num(ctx, &p.k("gate"), raw.gate, d.gate, b!("robots.<name>.track.tracker.gate"))?,
+        accel_sigma: num(
+            ctx,
+            &p.k("accel_sigma"),
+            raw.accel_sigma,
+            d.accel_sigma,
+            b!("robots.<name>.track.tracker.accel_sigma"),
+        )?,
+        coast_limit_s: num(
+            ctx,
+            &p.k("coast_limit_s"),
+            raw.coast_limit_s,
+            d.coast_limit_s,
+            b!("robots.<name>.track.tracker.coast_limit_s"),
+        )?,
+        body_return_margin_m: num(
             ctx,
             &p.k("body_return_margin_m"),
             raw.body_return_margin_m,
             d.body_return_margin_m,
-            non_negative,
+            b!("robots.<name>.track.tracker.body_return_margin_m"),
         )?,
-        behind_wall_margin_m: opt(
+        behind_wall_margin_m: num(
             ctx,
             &p.k("behind_wall_margin_m"),
             raw.behind_wall_margin_m,
             d.behind_wall_margin_m,
-            non_negative,
+            b!("robots.<name>.track.tracker.behind_wall_margin_m"),
         )?,
     })
 }
@@ -464,6 +554,7 @@ pub(crate) fn track(
     let ir_threshold = match &raw.ir_threshold {
         None => d.avoid.ir_threshold,
         Some(v) => {
+            let _ = b!("robots.<name>.track.ir_threshold"); // IR_MAX is its row's max
             let what = format!("an integer in 0..={IR_MAX} (the IR sensors' raw range)");
             let t = integer(ctx, &p.k("ir_threshold"), v, 0, IR_MAX, &what)?;
             u16::try_from(t).unwrap_or(d.avoid.ir_threshold)
@@ -485,90 +576,140 @@ pub(crate) fn track(
     };
     // validated in the order of the fields in the file's documentation; each
     // controller keeps its own
-    let distance_m = opt(ctx, &p.k("distance_m"), raw.distance_m, d.distance_m, positive)?;
-    let kp_phi = opt(ctx, &p.k("kp_phi"), raw.kp_phi, dp.kp_phi, finite)?;
-    let kd_phi = opt(ctx, &p.k("kd_phi"), raw.kd_phi, dp.kd_phi, finite)?;
-    let kp_d = opt(ctx, &p.k("kp_d"), raw.kp_d, dp.kp_d, finite)?;
-    let kd_d = opt(ctx, &p.k("kd_d"), raw.kd_d, dp.kd_d, finite)?;
+    let distance_m =
+        num(ctx, &p.k("distance_m"), raw.distance_m, d.distance_m, b!("robots.<name>.track.distance_m"))?;
+    let kp_phi = num(ctx, &p.k("kp_phi"), raw.kp_phi, dp.kp_phi, b!("robots.<name>.track.kp_phi"))?;
+    let kd_phi = num(ctx, &p.k("kd_phi"), raw.kd_phi, dp.kd_phi, b!("robots.<name>.track.kd_phi"))?;
+    let kp_d = num(ctx, &p.k("kp_d"), raw.kp_d, dp.kp_d, b!("robots.<name>.track.kp_d"))?;
+    let kd_d = num(ctx, &p.k("kd_d"), raw.kd_d, dp.kd_d, b!("robots.<name>.track.kd_d"))?;
     let avoid = AvoidParams {
         ir_threshold,
-        forward_rad_s: opt(
+        forward_rad_s: num(
             ctx,
             &p.k("avoid_forward_rad_s"),
             raw.avoid_forward_rad_s,
             d.avoid.forward_rad_s,
-            finite,
+            b!("robots.<name>.track.avoid_forward_rad_s"),
         )?,
-        turn_rad_s: opt(ctx, &p.k("avoid_turn_rad_s"), raw.avoid_turn_rad_s, d.avoid.turn_rad_s, finite)?,
-        robot_beside_range_m: opt(
+        turn_rad_s: num(
+            ctx,
+            &p.k("avoid_turn_rad_s"),
+            raw.avoid_turn_rad_s,
+            d.avoid.turn_rad_s,
+            b!("robots.<name>.track.avoid_turn_rad_s"),
+        )?,
+        robot_beside_range_m: num(
             ctx,
             &p.k("avoid_robot_beside_range_m"),
             raw.avoid_robot_beside_range_m,
             d.avoid.robot_beside_range_m,
-            non_negative,
+            b!("robots.<name>.track.avoid_robot_beside_range_m"),
         )?,
-        robot_beside_bearing_rad: opt(
+        robot_beside_bearing_rad: num(
             ctx,
             &p.k("avoid_robot_beside_bearing_rad"),
             raw.avoid_robot_beside_bearing_rad,
             d.avoid.robot_beside_bearing_rad,
-            non_negative,
+            b!("robots.<name>.track.avoid_robot_beside_bearing_rad"),
         )?,
     };
     let lost = LostParams {
-        search_turn_rad_s: opt(
+        search_turn_rad_s: num(
             ctx,
             &p.k("search_turn_rad_s"),
             raw.search_turn_rad_s,
             d.lost.search_turn_rad_s,
-            finite,
+            b!("robots.<name>.track.search_turn_rad_s"),
         )?,
-        hold_s: opt(ctx, &p.k("lost_hold_s"), raw.lost_hold_s, d.lost.hold_s, non_negative)?,
+        hold_s: num(
+            ctx,
+            &p.k("lost_hold_s"),
+            raw.lost_hold_s,
+            d.lost.hold_s,
+            b!("robots.<name>.track.lost_hold_s"),
+        )?,
     };
-    let lookahead_m = opt(ctx, &p.k("lookahead_m"), raw.lookahead_m, dq.lookahead_m, positive)?;
-    let turn_gain = opt(ctx, &p.k("turn_gain"), raw.turn_gain, dq.turn_gain, finite)?;
-    let smoothing_s = opt(ctx, &p.k("smoothing_s"), raw.smoothing_s, dq.smoothing_s, non_negative)?;
+    let lookahead_m = num(
+        ctx,
+        &p.k("lookahead_m"),
+        raw.lookahead_m,
+        dq.lookahead_m,
+        b!("robots.<name>.track.lookahead_m"),
+    )?;
+    let turn_gain =
+        num(ctx, &p.k("turn_gain"), raw.turn_gain, dq.turn_gain, b!("robots.<name>.track.turn_gain"))?;
+    let smoothing_s = num(
+        ctx,
+        &p.k("smoothing_s"),
+        raw.smoothing_s,
+        dq.smoothing_s,
+        b!("robots.<name>.track.smoothing_s"),
+    )?;
     let tracker = tracker(ctx, &p.k("tracker"), raw.tracker.as_ref(), &d.tracker)?;
     let path_params = PathParams {
-        feed_forward: opt(ctx, &p.k("feed_forward"), raw.feed_forward, dq.feed_forward, non_negative)?,
-        yield_margin_m: opt(
+        feed_forward: num(
+            ctx,
+            &p.k("feed_forward"),
+            raw.feed_forward,
+            dq.feed_forward,
+            b!("robots.<name>.track.feed_forward"),
+        )?,
+        yield_margin_m: num(
             ctx,
             &p.k("yield_margin_m"),
             raw.yield_margin_m,
             dq.yield_margin_m,
-            non_negative,
+            b!("robots.<name>.track.yield_margin_m"),
         )?,
-        yield_bearing_rad: opt(
+        yield_bearing_rad: num(
             ctx,
             &p.k("yield_bearing_rad"),
             raw.yield_bearing_rad,
             dq.yield_bearing_rad,
-            non_negative,
+            b!("robots.<name>.track.yield_bearing_rad"),
         )?,
-        yield_max_s: opt(ctx, &p.k("yield_max_s"), raw.yield_max_s, dq.yield_max_s, non_negative)?,
-        back_off_closing_m_s: opt(
+        yield_max_s: num(
+            ctx,
+            &p.k("yield_max_s"),
+            raw.yield_max_s,
+            dq.yield_max_s,
+            b!("robots.<name>.track.yield_max_s"),
+        )?,
+        back_off_closing_m_s: num(
             ctx,
             &p.k("back_off_closing_m_s"),
             raw.back_off_closing_m_s,
             dq.back_off_closing_m_s,
-            non_negative,
+            b!("robots.<name>.track.back_off_closing_m_s"),
         )?,
-        back_off_speed_m_s: opt(
+        back_off_speed_m_s: num(
             ctx,
             &p.k("back_off_speed_m_s"),
             raw.back_off_speed_m_s,
             dq.back_off_speed_m_s,
-            non_negative,
+            b!("robots.<name>.track.back_off_speed_m_s"),
         )?,
-        avoid_turn_budget_rad: opt(
+        avoid_turn_budget_rad: num(
             ctx,
             &p.k("avoid_turn_budget_rad"),
             raw.avoid_turn_budget_rad,
             dq.avoid_turn_budget_rad,
-            non_negative,
+            b!("robots.<name>.track.avoid_turn_budget_rad"),
         )?,
-        corner_tol_m: opt(ctx, &p.k("corner_tol_m"), raw.corner_tol_m, dq.corner_tol_m, positive)?,
-        corner_min_m: opt(ctx, &p.k("corner_min_m"), raw.corner_min_m, dq.corner_min_m, non_negative)?,
+        corner_tol_m: num(
+            ctx,
+            &p.k("corner_tol_m"),
+            raw.corner_tol_m,
+            dq.corner_tol_m,
+            b!("robots.<name>.track.corner_tol_m"),
+        )?,
+        corner_min_m: num(
+            ctx,
+            &p.k("corner_min_m"),
+            raw.corner_min_m,
+            dq.corner_min_m,
+            b!("robots.<name>.track.corner_min_m"),
+        )?,
         ..dq
     };
     let follower = FollowerParams {
@@ -599,13 +740,19 @@ pub(crate) fn braitenberg(
 ) -> Result<BraitenbergParams> {
     let d = BraitenbergParams::default();
     Ok(BraitenbergParams {
-        bias: opt(ctx, &bp.k("bias"), raw.and_then(|b| b.bias), d.bias, finite)?,
-        max_speed_m_s: opt(
+        bias: num(
+            ctx,
+            &bp.k("bias"),
+            raw.and_then(|b| b.bias),
+            d.bias,
+            b!("robots.<name>.braitenberg.bias"),
+        )?,
+        max_speed_m_s: num(
             ctx,
             &bp.k("max_speed_m_s"),
             raw.and_then(|b| b.max_speed_m_s),
             d.max_speed_m_s,
-            positive,
+            b!("robots.<name>.braitenberg.max_speed_m_s"),
         )?,
         wheel_radius_m: body.wheel_radius_m,
         ..d
@@ -715,11 +862,21 @@ fn rab(ctx: &Context<'_>, p: &FieldPath, raw: &RawRab) -> Result<RabParams> {
             Err(ctx.error(&p.k(name), format!("must be in {range}, got {v}")))
         }
     };
+    let bounded = |name: &str, key: &str, v: Option<f64>, default: f64, lo_open: bool, hi_open: bool| {
+        let v = unit(name, v, default, lo_open, hi_open)?;
+        check(ctx, &p.k(name), v, key)
+    };
     let d_sigma = match d.range_noise {
         RangeNoise::Inverse { sigma } => sigma,
         RangeNoise::Measured => 0.1,
     };
-    let sigma = opt(ctx, &p.k("range_noise_sigma"), raw.range_noise_sigma, d_sigma, non_negative)?;
+    let sigma = num(
+        ctx,
+        &p.k("range_noise_sigma"),
+        raw.range_noise_sigma,
+        d_sigma,
+        b!("media.rab.range_noise_sigma"),
+    )?;
     let range_noise = match raw.range_noise.as_deref() {
         None => match d.range_noise {
             RangeNoise::Inverse { .. } => RangeNoise::Inverse { sigma },
@@ -736,6 +893,7 @@ fn rab(ctx: &Context<'_>, p: &FieldPath, raw: &RawRab) -> Result<RabParams> {
         None => d.max_messages,
         Some(v) => {
             let n = integer(ctx, &p.k("max_messages"), v, 0, i64::MAX, "an integer >= 0 (0 = no cap)")?;
+            check(ctx, &p.k("max_messages"), n as f64, b!("media.rab.max_messages"))?;
             usize::try_from(n).unwrap_or(usize::MAX)
         }
     };
@@ -743,34 +901,45 @@ fn rab(ctx: &Context<'_>, p: &FieldPath, raw: &RawRab) -> Result<RabParams> {
         enabled: raw.enabled.unwrap_or(d.enabled),
         reflections: raw.reflections.unwrap_or(d.reflections),
         own_returns: raw.own_returns.unwrap_or(d.own_returns),
-        range_m: opt(ctx, &p.k("range_m"), raw.range_m, d.range_m, positive)?,
-        wall_reflectivity: unit(
+        range_m: num(ctx, &p.k("range_m"), raw.range_m, d.range_m, b!("media.rab.range_m"))?,
+        wall_reflectivity: bounded(
             "wall_reflectivity",
+            b!("media.rab.wall_reflectivity"),
             raw.wall_reflectivity,
             d.wall_reflectivity,
             true,
             false,
         )?,
-        body_reflectivity: unit(
+        body_reflectivity: bounded(
             "body_reflectivity",
+            b!("media.rab.body_reflectivity"),
             raw.body_reflectivity,
             d.body_reflectivity,
             false,
             false,
         )?,
         bearing_noise_rad: match raw.bearing_noise_deg {
-            Some(deg) => non_negative(ctx, &p.k("bearing_noise_deg"), deg)?.to_radians(),
+            Some(deg) => {
+                check(ctx, &p.k("bearing_noise_deg"), deg, b!("media.rab.bearing_noise_deg"))?.to_radians()
+            }
             None => d.bearing_noise_rad,
         },
         range_noise,
-        own_range_sigma: opt(
+        own_range_sigma: num(
             ctx,
             &p.k("own_range_sigma"),
             raw.own_range_sigma,
             d.own_range_sigma,
-            non_negative,
+            b!("media.rab.own_range_sigma"),
         )?,
-        loss_probability: unit("loss_probability", raw.loss_probability, d.loss_probability, false, true)?,
+        loss_probability: bounded(
+            "loss_probability",
+            b!("media.rab.loss_probability"),
+            raw.loss_probability,
+            d.loss_probability,
+            false,
+            true,
+        )?,
         max_messages,
         reception: super::board::reception(ctx, p, raw)?,
     })

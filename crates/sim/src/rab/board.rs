@@ -73,6 +73,10 @@ pub const RECEIVER_DEG: [f64; 12] = [15., 50., 75., 105., 133., 159., -165., -13
 
 /// Number of receivers.
 const N_RX: usize = 12;
+/// Most frame slots of one emitter looked at per decoding window: far more than a
+/// window of a sensible control period holds (a frame lasts at least 6 ms), and a
+/// bound on the work whatever the emission period and jitter.
+const MAX_FRAMES_PER_WINDOW: i64 = 4096;
 
 /// ADC counts of a unit intensity (1 / m): the raw value is about 2000 at 1 cm
 /// (epuck.md), so 20 counts per 1/m.
@@ -264,6 +268,10 @@ impl Board {
         let j = self.p.emit_jitter_s;
         let k0 = ((lo - phase - j) / t).floor() as i64;
         let k1 = ((hi - phase) / t).ceil() as i64;
+        // bounded whatever the period, jitter and window (a period of 1e-300 s or a
+        // jitter of 1e300 s would otherwise loop for ever); a board decodes one
+        // frame of >= 6 ms at a time, so no sensible window holds this many
+        let k1 = k1.min(k0.saturating_add(MAX_FRAMES_PER_WINDOW));
         for k in k0..=k1 {
             let start = phase + k as f64 * t + j * self.unit(robot, k, 3);
             if lo <= start && start < hi {

@@ -118,6 +118,43 @@ pub struct Simulation {
     dirty: Vec<bool>,
 }
 
+/// Every number of the world a step computes with is finite, and every size > 0:
+/// a non-finite input would make every result non-finite. (Finite but absurd
+/// values, such as a wheel of 1e300 m, are the scenario validator's to refuse;
+/// the simulator runs them in bounded time, and the run reports the non-finite
+/// poses they may produce.)
+fn check_finite(spec: &WorldSpec) -> Result<(), SimError> {
+    for (w, wall) in spec.walls.iter().enumerate() {
+        if let Some(j) = wall.points.iter().position(|p| !(p.x.is_finite() && p.y.is_finite())) {
+            return Err(SimError::Invalid(format!("wall {w}: point {j} is not finite")));
+        }
+    }
+    let rab = &spec.rab;
+    let mut numbers = vec![rab.range_m, rab.wall_reflectivity, rab.body_reflectivity, rab.bearing_noise_rad];
+    if let crate::spec::RabReception::Board(b) = &rab.reception {
+        numbers.extend([b.lobe_exponent, b.emit_period_s, b.emit_drift, b.emit_jitter_s, b.symbol_s]);
+    }
+    if !numbers.iter().all(|v| v.is_finite()) {
+        return Err(SimError::Invalid("the range & bearing parameters must be finite".into()));
+    }
+    for r in &spec.robots {
+        let p = r.pose;
+        let b = &r.body;
+        let sizes =
+            [b.radius_m, b.wheel_radius_m, b.axle_m, b.max_wheel_rad_s, r.motor_gain[0], r.motor_gain[1]];
+        if !(p.x.is_finite() && p.y.is_finite() && p.theta.is_finite()) {
+            return Err(SimError::Invalid(format!("robot {:?}: pose is not finite", r.name)));
+        }
+        if !sizes.iter().all(|v| v.is_finite() && *v > 0.0) {
+            return Err(SimError::Invalid(format!(
+                "robot {:?}: body sizes, wheel limit and motor gains must be finite and > 0",
+                r.name
+            )));
+        }
+    }
+    Ok(())
+}
+
 impl Simulation {
     /// Builds a world; `controllers[i]` drives `spec.robots[i]`.
     pub fn new(spec: &WorldSpec, controllers: Vec<BoxedController>) -> Result<Self, SimError> {
@@ -136,6 +173,7 @@ impl Simulation {
         if spec.robots.len() > RobotId::MAX as usize {
             return Err(SimError::Invalid(format!("at most {} robots", RobotId::MAX)));
         }
+        check_finite(spec)?;
         let walls = Walls::new(&spec.walls);
         let radii: Vec<f64> = spec.robots.iter().map(|r| r.body.radius_m).collect();
         let mut bodies = Bodies::new();

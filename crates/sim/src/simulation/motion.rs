@@ -14,6 +14,11 @@ use wallfollow_control::{RobotId, WheelCommand};
 const CONTACT_BACKOFF_M: f64 = 1e-7;
 /// Largest heading change per collision sub-step, rad (chord sagitta < 0.5% of the turn radius).
 const MAX_SUBSTEP_TURN_RAD: f64 = 0.2;
+/// Most collision sub-steps of one move: two full turns at [`MAX_SUBSTEP_TURN_RAD`].
+/// A move that turns more in one step (only absurd wheel speeds, gains or axles do:
+/// an e-puck turns at most 0.16 rad per 32 ms step) is checked at this many points
+/// of its arc, so a step's cost never depends on the speeds.
+const MAX_SUBSTEPS: usize = 64;
 
 /// Where a moving disc first touches something ([`WorldView::first_contact`]).
 #[derive(Debug, Clone, Copy)]
@@ -78,7 +83,7 @@ impl WorldView<'_> {
         let start = self.poses[i];
         let end = integrate_from(start, sin_cos, v, w, dt);
         let rad = spec.body.radius_m;
-        let n = ((w * dt).abs() / MAX_SUBSTEP_TURN_RAD).ceil().max(1.0) as usize;
+        let n = substeps(w * dt);
         let mut cur = start.position();
         let mut blocked = None;
         for k in 1..=n {
@@ -119,8 +124,12 @@ impl WorldView<'_> {
         }
     }
 
-    /// First contact of robot `i`'s disc moving from `a` to `b`.
+    /// First contact of robot `i`'s disc moving from `a` to `b` (none if a point
+    /// is not finite: such a move is reported by the run, not resolved here).
     fn first_contact(&self, i: usize, a: Vec2, b: Vec2, rad: f64) -> Option<Hit> {
+        if !(a.x.is_finite() && a.y.is_finite() && b.x.is_finite() && b.y.is_finite()) {
+            return None;
+        }
         let m = rad + (b - a).norm();
         let lo = Vec2::new(a.x.min(b.x), a.y.min(b.y)) - Vec2::new(m, m);
         let hi = Vec2::new(a.x.max(b.x), a.y.max(b.y)) + Vec2::new(m, m);
@@ -155,5 +164,36 @@ impl WorldView<'_> {
             }
         });
         best
+    }
+}
+
+/// Collision sub-steps of a move turning by `turn` rad: one per
+/// [`MAX_SUBSTEP_TURN_RAD`], at least 1, at most [`MAX_SUBSTEPS`] (also for a
+/// non-finite turn).
+fn substeps(turn: f64) -> usize {
+    let n = (turn.abs() / MAX_SUBSTEP_TURN_RAD).ceil();
+    if n.is_finite() {
+        (n.max(1.0) as usize).min(MAX_SUBSTEPS)
+    } else if n.is_nan() {
+        1
+    } else {
+        MAX_SUBSTEPS
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The sub-step count is bounded whatever the turn (a motor gain of 1e9 once
+    /// made one step take 46 s).
+    #[test]
+    fn substeps_are_bounded() {
+        assert_eq!(substeps(0.0), 1);
+        assert_eq!(substeps(0.15), 1);
+        assert_eq!(substeps(-0.5), 3);
+        assert_eq!(substeps(1e9), MAX_SUBSTEPS);
+        assert_eq!(substeps(f64::INFINITY), MAX_SUBSTEPS);
+        assert_eq!(substeps(f64::NAN), 1);
     }
 }

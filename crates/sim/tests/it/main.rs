@@ -5,6 +5,7 @@ mod alloc;
 mod common;
 mod corners;
 mod determinism;
+mod extreme;
 mod leader;
 mod symmetry;
 mod tunnelling;
