@@ -35,6 +35,25 @@ pub enum RunError {
     /// Drawing a plot failed.
     #[error("plot: {0}")]
     Plot(String),
+    /// A robot's pose, wheel speeds or clearance, or a metric, came out not finite
+    /// (NaN or infinite): the run stops there and writes nothing, so a run never
+    /// succeeds with NaN in its outputs. Scenario validation's bounds make this
+    /// unreachable from a scenario file; a world built by a program can reach it.
+    #[error(
+        "robot \"{}\": {what} is not finite at step {step} of {steps}: no output written, the files of an \
+         earlier run left as they were",
+        crate::OneLine(robot)
+    )]
+    NonFinite {
+        /// The robot's name.
+        robot: String,
+        /// What is not finite: `pose`, `wheel speeds`, `clearance` or `metric <name>`.
+        what: String,
+        /// The step (1-based) after which it was seen; for a metric, the last step.
+        step: u64,
+        /// Steps of the whole run.
+        steps: u64,
+    },
     /// The stop flag of [`run_to_dir_until`] was set (SIGINT or SIGTERM): the run
     /// ended early and wrote nothing.
     #[error(
@@ -319,6 +338,7 @@ fn run_inner(
             return Err(RunError::Interrupted { step, steps });
         }
         sim.step();
+        check_finite(&sim, &names, step + 1, steps)?;
         metrics.observe(&sim);
         for (path, st) in paths.iter_mut().zip(sim.states()) {
             let last = path[path.len() - 1];
@@ -347,8 +367,56 @@ fn run_inner(
         seed: s.world.seed,
         steps,
     };
+    check_finite_metrics(&summary, steps)?;
     let final_poses = sim.states().iter().map(|st| [st.pose.x, st.pose.y, st.pose.theta]).collect();
     Ok(RunResult { summary, paths, final_poses, steps })
+}
+
+/// [`RunError::NonFinite`] for the first robot whose state after step `step` holds
+/// a number that is not finite.
+fn check_finite(sim: &Simulation, names: &[String], step: u64, steps: u64) -> Result<(), RunError> {
+    for (i, st) in sim.states().iter().enumerate() {
+        let what = if !(st.pose.x.is_finite() && st.pose.y.is_finite() && st.pose.theta.is_finite()) {
+            "pose"
+        } else if !(st.wheels.left_rad_s.is_finite() && st.wheels.right_rad_s.is_finite()) {
+            "wheel speeds"
+        } else if !st.clearance_m.is_finite() {
+            "clearance"
+        } else {
+            continue;
+        };
+        return Err(RunError::NonFinite { robot: names[i].clone(), what: what.to_owned(), step, steps });
+    }
+    Ok(())
+}
+
+/// [`RunError::NonFinite`] for the first metric of `summary` that is not finite
+/// (it would be written as `null`), robots in name order.
+fn check_finite_metrics(summary: &Summary, steps: u64) -> Result<(), RunError> {
+    let bad = |robot: &str, name: &str| RunError::NonFinite {
+        robot: robot.to_owned(),
+        what: format!("metric {name}"),
+        step: steps,
+        steps,
+    };
+    let value = summary.to_value();
+    if let Some(robots) = value.get("robots").and_then(|r| r.as_object()) {
+        for (robot, m) in robots {
+            for (name, v) in m.as_object().into_iter().flatten() {
+                if v.is_null() {
+                    return Err(bad(robot, name));
+                }
+            }
+        }
+    }
+    if let Some(convoy) = value.get("convoy").and_then(|c| c.as_object()) {
+        for (name, v) in convoy {
+            if v.is_null() || v.as_array().is_some_and(|a| a.iter().any(|x| x.is_null())) {
+                return Err(bad("convoy", name));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The trajectory plot of a run.
