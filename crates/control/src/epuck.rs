@@ -63,6 +63,12 @@ pub const IR_POSITIONS_M: [[f64; 2]; IR_COUNT] = [
     [0.030, 0.010],
 ];
 
+/// Angular offsets of the rays that model one IR sensor's beam, rad from its
+/// mounting direction: a sensor reads the nearest obstacle any of these rays hits
+/// (Enki's three rays over +-15 degrees, epuck.md). The simulator's default IR model
+/// and the IR wall estimate ([`crate::ir_wall`]) both use these.
+pub const IR_RAY_OFFSETS_RAD: [f64; 3] = [(-15f64).to_radians(), 0.0, 15f64.to_radians()];
+
 /// One point of an IR sensor's response curve (Webots `E-puckDistanceSensor.proto`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IrResponsePoint {

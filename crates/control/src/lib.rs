@@ -18,6 +18,7 @@ pub mod avoid;
 pub mod braitenberg;
 pub mod epuck;
 pub mod follower;
+pub mod ir_wall;
 pub mod kinematics;
 pub mod math;
 pub mod path;
@@ -29,11 +30,12 @@ pub mod wall_follow;
 pub use avoid::AvoidParams;
 pub use braitenberg::{Braitenberg, BraitenbergParams};
 pub use follower::{FollowerParams, LostParams, MirrorFilter};
+pub use ir_wall::{IrWallEstimate, IrWallParams};
 pub use kinematics::OdomPose;
 pub use path_follower::{PathFollower, PathParams};
 pub use pursuit::{PursuitFollower, PursuitParams};
 pub use target_tracker::{TargetTracker, TargetTrackerParams};
-pub use wall_follow::{Side, WallFollow, WallFollowParams};
+pub use wall_follow::{Side, WallFollow, WallFollowParams, WallSensing};
 
 /// Number of IR proximity sensors on the e-puck (ps0 front-right ... ps7 front-left,
 /// numbered clockwise seen from above).

@@ -19,12 +19,23 @@
 //! `omega_phi = sin(Phi) (k_p_phi e_phi + k_d_phi de_phi/dt)`, which equals the printed
 //! law for `Phi = +pi/2` and flips its sign for `Phi = -pi/2`; both sides are tested.
 //!
+//! # Sensing
+//! [`WallSensing::Rab`] (the paper's, the default) takes `phi` and `r` from the
+//! nearest of the robot's own R&B returns; [`WallSensing::Ir`] from the IR sensors on
+//! the wall's side ([`crate::ir_wall`]), for a robot without the board. Both feed the
+//! same law, eq. (4)-(7); with no wall sensed (no return, or no side sensor in IR
+//! range) both keep the last command for `lost_hold_s`, then arc toward the wall
+//! side. The IR estimate reaches about 7 cm from the sensors, the board 0.8 m: an
+//! IR leader loses its wall round convex corners where the R&B leader still sees
+//! the vertex, and searches.
+//!
 //! # Set point
 //! `R` ([`WallFollowParams::distance_m`]) is the clearance from the robot's *rim* to
 //! the wall. The board measures from the robot's centre, so the controller regulates
 //! `r -> R + body_radius`. docs/model.md gives the reasons (IR threshold 150 and the
 //! follower sharing the leader's path).
 
+use crate::ir_wall::{self, IrWallParams};
 use crate::math::wrap_angle;
 use crate::{Controller, Decision, Mode, Readings, WheelCommand};
 use core::f64::consts::FRAC_PI_2;
@@ -53,6 +64,24 @@ impl Side {
             Side::Left => Side::Right,
             Side::Right => Side::Left,
         }
+    }
+}
+
+/// Where the wall's bearing and distance for eq. (4)-(7) come from.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum WallSensing {
+    /// The robot's own range & bearing signal returned by the walls (paper section 4.2).
+    #[default]
+    Rab,
+    /// The IR proximity sensors on the wall's side ([`crate::ir_wall`]): no R&B board needed.
+    Ir(IrWallParams),
+}
+
+impl WallSensing {
+    /// Whether the controller reads range & bearing messages (a link that cannot
+    /// deliver them, such as the e-puck2's WiFi, cannot run it).
+    pub fn needs_rab(&self) -> bool {
+        matches!(self, WallSensing::Rab)
     }
 }
 
@@ -89,6 +118,8 @@ pub struct WallFollowParams {
     /// How long the last command is kept when no wall return arrives (a lost
     /// packet), before searching, s (default 0.3).
     pub lost_hold_s: f64,
+    /// Where `phi` and `r` come from (default [`WallSensing::Rab`], the paper's).
+    pub sensing: WallSensing,
 }
 
 impl Default for WallFollowParams {
@@ -107,6 +138,7 @@ impl Default for WallFollowParams {
             switch_range_m: 0.02,
             search_turn_rad_s: 1.0,
             lost_hold_s: 0.3,
+            sensing: WallSensing::Rab,
         }
     }
 }
@@ -161,6 +193,20 @@ impl WallFollow {
         best.map(|(i, _)| i)
     }
 
+    /// The wall sensed this period as (bearing `phi` rad, range `r` m from the
+    /// centre, index of the R&B return steered on), per [`WallFollowParams::sensing`];
+    /// `None` when no wall is sensed.
+    pub fn sense_wall(&self, readings: &Readings<'_>) -> Option<(f64, f64, Option<usize>)> {
+        match self.params.sensing {
+            WallSensing::Rab => Self::select_return(readings).map(|i| {
+                let d = readings.rab[i];
+                (d.bearing_rad, d.range_m, Some(i))
+            }),
+            WallSensing::Ir(p) => ir_wall::estimate(&readings.ir_raw, self.params.side, &p)
+                .map(|e| (e.bearing_rad, e.range_m, None)),
+        }
+    }
+
     /// Eq. (5)-(7) for a wall at bearing `phi` (rad) and range `r` (m, from the centre):
     /// returns (omega_O, omega_I), rad/s. `dt_s` and the previous errors give the D terms.
     fn outer_inner(&mut self, phi: f64, r: f64, dt_s: f64) -> (f64, f64) {
@@ -197,15 +243,14 @@ impl Controller for WallFollow {
     fn step(&mut self, readings: &Readings<'_>) -> Decision {
         let p = self.params;
         let phi_t = p.side.phi_target();
-        match Self::select_return(readings) {
-            Some(i) => {
-                let d = readings.rab[i];
-                let (o, inner) = self.outer_inner(d.bearing_rad, d.range_m, readings.dt_s);
+        match self.sense_wall(readings) {
+            Some((phi, range, steered_to)) => {
+                let (o, inner) = self.outer_inner(phi, range, readings.dt_s);
                 let (l, r) = outer_inner_to_left_right(phi_t, o, inner);
                 let wheels = saturate(l, r, p.max_wheel_rad_s);
                 self.last_command = Some(wheels);
                 self.missing_s = 0.0;
-                Decision { wheels, mode: Mode::WallFollow, steered_to: Some(i) }
+                Decision { wheels, mode: Mode::WallFollow, steered_to }
             }
             None => {
                 self.missing_s += readings.dt_s;
@@ -308,6 +353,49 @@ mod tests {
         let mut c = WallFollow::new(WallFollowParams::default());
         let r = Readings { dt_s: 0.032, ir_raw: [0; 8], rab: &[], self_id: 3 };
         let d = c.step(&r);
+        assert_eq!(d.mode, Mode::WallLost);
+        assert!(turn(d.wheels) < 0.0);
+    }
+
+    /// Raw IR values of a straight wall on the right at `clearance` m from the rim,
+    /// parallel to the robot (the table at the distance along each sensor's ray
+    /// nearest the wall's normal).
+    fn ir_right_wall(clearance: f64) -> [u16; 8] {
+        use crate::epuck::{IR_ANGLES_RAD, IR_POSITIONS_M, IR_RAY_OFFSETS_RAD};
+        core::array::from_fn(|k| {
+            let h = crate::epuck::BODY_RADIUS_M + clearance + IR_POSITIONS_M[k][1];
+            let c = IR_RAY_OFFSETS_RAD
+                .iter()
+                .map(|o| crate::math::cos(IR_ANGLES_RAD[k] + o + FRAC_PI_2))
+                .fold(f64::NEG_INFINITY, f64::max);
+            let d = if c > 0.0 && h / c <= 0.07 { h / c } else { 1.0 };
+            (ir_wall::raw_at(d) + 0.5) as u16
+        })
+    }
+
+    #[test]
+    fn ir_sensing_feeds_the_same_law_and_ignores_the_board() {
+        let ir = WallFollowParams {
+            distance_m: 0.03,
+            sensing: WallSensing::Ir(IrWallParams::default()),
+            ..Default::default()
+        };
+        assert!(!ir.sensing.needs_rab() && WallFollowParams::default().sensing.needs_rab());
+        // an R&B return that would say "far": ignored with IR sensing
+        let rab = [RabReading { bearing_rad: -FRAC_PI_2, range_m: 0.5, sender: 3 }];
+        let step = |clearance: f64| {
+            let mut c = WallFollow::new(ir);
+            let r = Readings { dt_s: 0.032, ir_raw: ir_right_wall(clearance), rab: &rab, self_id: 3 };
+            c.step(&r)
+        };
+        let at = step(0.03);
+        assert_eq!((at.mode, at.steered_to), (Mode::WallFollow, None));
+        assert!(turn(at.wheels).abs() < 0.5, "{at:?}");
+        assert!(turn(step(0.04).wheels) < -0.5, "too far: turns toward the wall");
+        assert!(turn(step(0.02).wheels) > 0.5, "too near: turns away");
+        // out of IR range: lost, searching toward the wall side, as with no return
+        let mut c = WallFollow::new(ir);
+        let d = c.step(&Readings { dt_s: 0.032, ir_raw: [67; 8], rab: &rab, self_id: 3 });
         assert_eq!(d.mode, Mode::WallLost);
         assert!(turn(d.wheels) < 0.0);
     }
