@@ -15,7 +15,7 @@ use wallfollow_campaign::{self as sweep, SweepError};
 use wallfollow_experiment::report::paper::{
     board_overrides, run_paper_study, run_paper_study_with, write_paper_report_with,
 };
-use wallfollow_experiment::report::{ReportError, bench, compare, performance as perf};
+use wallfollow_experiment::report::{ReportError, bench, compare, ir_leader, performance as perf};
 use wallfollow_experiment::run::{RunOptions, run_to_dir_until};
 use wallfollow_experiment::scenario::{self, ScenarioError};
 use wallfollow_experiment::{ErrorKind, OneLine};
@@ -170,6 +170,20 @@ enum Report {
         scenarios: PathBuf,
         /// Seeds to run, comma separated.
         #[arg(long, value_delimiter = ',', default_values_t = [1u64, 2, 3, 4, 5, 6, 7, 8, 9, 10], value_name = "N,N,...")]
+        seeds: Vec<u64>,
+        /// Docs directory to write into.
+        #[arg(long, default_value = "docs", value_name = "DIR")]
+        docs: PathBuf,
+    },
+    /// The wall follower on its IR sensors (sensing = "ir", no R&B board) against
+    /// the R&B leader (issue #17): paper-fig4 and every arena of SCENARIOS/arenas, as
+    /// shipped and with the leader alone, over several seeds; writes DOCS/ir-leader.md.
+    IrLeader {
+        /// Directory holding paper-fig4.toml and arenas/.
+        #[arg(long, default_value = "scenarios", value_name = "DIR")]
+        scenarios: PathBuf,
+        /// Seeds to run, comma separated.
+        #[arg(long, value_delimiter = ',', default_values_t = [1u64, 2, 3, 4, 5], value_name = "N,N,...")]
         seeds: Vec<u64>,
         /// Docs directory to write into.
         #[arg(long, default_value = "docs", value_name = "DIR")]
@@ -360,6 +374,17 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             if missed > 0 {
                 anyhow::bail!("{missed} target(s) missed");
             }
+            Ok(())
+        }
+        Command::Report { which: Report::IrLeader { scenarios, seeds, docs } } => {
+            if seeds.is_empty() {
+                anyhow::bail!("--seeds: give at least one seed");
+            }
+            let study = ir_leader::run_ir_leader_study(&scenarios, &seeds)?;
+            let seed_list: Vec<String> = seeds.iter().map(u64::to_string).collect();
+            let command = format!("wallfollow report ir-leader --seeds {}", seed_list.join(","));
+            ir_leader::write_ir_leader_report(&study, &docs, &command)?;
+            println!("wrote {}", docs.join("ir-leader.md").display());
             Ok(())
         }
         Command::Report { which: Report::Performance { runs, scenarios, docs } } => {

@@ -3,12 +3,15 @@
 //!
 //! - [`paper`]: the paper's findings over several seeds (`docs/paper-report.md`);
 //! - [`compare`]: beyond the paper, followers and convoys compared (`docs/compare.md`);
+//! - [`ir_leader`]: the wall follower on IR sensors against the R&B leader
+//!   (`docs/ir-leader.md`);
 //! - [`performance`]: the swarm benchmark and the paper scenario timed
 //!   (`docs/performance.md`);
 //! - [`bench`](mod@bench): the swarm workload that `wallfollow bench swarm` runs.
 
 pub mod bench;
 pub mod compare;
+pub mod ir_leader;
 pub mod paper;
 pub mod performance;
 

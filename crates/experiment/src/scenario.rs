@@ -128,6 +128,13 @@ impl ControllerSpec {
         self.params().role()
     }
 
+    /// Whether the controller reads range & bearing messages
+    /// ([`ControllerParams::needs_rab`]): `wall_follow` with `sensing = "ir"` and
+    /// `braitenberg` do not, `track` does.
+    pub fn needs_rab(&self) -> bool {
+        self.params().needs_rab()
+    }
+
     /// The `controller` name used in scenario files: `wall_follow`, `track`,
     /// `braitenberg` or a registered kind's name.
     pub fn kind(&self) -> &'static str {

@@ -88,7 +88,7 @@ impl Default for IrParams {
             table: epuck::IR_RESPONSE.iter().map(|p| (p.distance_m, p.raw, p.sigma_fraction)).collect(),
             noise_scale: 1.0,
             // Enki's three rays over +-15 degrees (epuck.md)
-            ray_offsets_rad: vec![-15f64.to_radians(), 0.0, 15f64.to_radians()],
+            ray_offsets_rad: epuck::IR_RAY_OFFSETS_RAD.to_vec(),
             body_reflection: 0.5,
         }
     }

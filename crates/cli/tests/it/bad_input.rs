@@ -385,6 +385,40 @@ fn bad_controllers_and_targets() {
 }
 
 #[test]
+fn bad_wall_follow_sensing() {
+    check_all(
+        "sensing",
+        &[
+            case(
+                "sensing-unknown",
+                edit(
+                    "distance_m = 0.05\n\n[[robots]]",
+                    "distance_m = 0.05\nsensing = \"sonar\"\n\n[[robots]]",
+                ),
+                At::Line("sonar"),
+                &["robots.leader.wall_follow.sensing", "sonar", "\"rab\", \"ir\""],
+            ),
+            case(
+                "sensing-ir-beyond-range",
+                edit("distance_m = 0.05\n\n[[robots]]", "distance_m = 0.05\nsensing = \"ir\"\n\n[[robots]]"),
+                At::Line("distance_m = 0.05"),
+                &[
+                    "robots.leader.wall_follow.distance_m",
+                    "beyond the IR",
+                    "usable: 0 < distance_m <= 0.047 m",
+                ],
+            ),
+            set_case(
+                "sensing-ir-set",
+                "robots.leader.wall_follow.sensing=\"ir\"",
+                At::Line("distance_m = 0.05"),
+                &["robots.leader.wall_follow.distance_m", "beyond the IR"],
+            ),
+        ],
+    );
+}
+
+#[test]
 fn bad_track_parameters() {
     check_all(
         "track",

@@ -295,6 +295,7 @@ pub(crate) struct RawWallFollow {
     pub(crate) kd_r: Option<f64>,
     pub(crate) search_turn_rad_s: Option<f64>,
     pub(crate) lost_hold_s: Option<f64>,
+    pub(crate) sensing: Option<String>,
 }
 
 /// `[robots.track]`.

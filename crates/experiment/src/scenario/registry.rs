@@ -33,6 +33,16 @@ pub trait ControllerParams: fmt::Debug + Send + Sync + 'static {
     fn role(&self) -> Role {
         Role::Other
     }
+
+    /// Whether the controller reads range & bearing messages ([`Readings::rab`]).
+    /// A link to a real robot that cannot deliver them (the e-puck2's WiFi: neither
+    /// sensor packet carries R&B data) must refuse a controller that does. The
+    /// default is `true`, the safe answer for a kind that does not say.
+    ///
+    /// [`Readings::rab`]: wallfollow_control::Readings::rab
+    fn needs_rab(&self) -> bool {
+        true
+    }
 }
 
 /// One `controller = "<name>"` value of the scenario format.

@@ -3,7 +3,7 @@
 use super::*;
 use std::f64::consts::PI;
 use toml_edit::DocumentMut;
-use wallfollow_control::{AvoidParams, LostParams, MirrorFilter, Side};
+use wallfollow_control::{AvoidParams, IrWallParams, LostParams, MirrorFilter, Side, WallSensing};
 use wallfollow_sim::{BodyParams, IrParams, Pose, RabParams, RangeNoise, Vec2};
 
 const BASE: &str = r##"name = "paper-fig4"
@@ -1017,6 +1017,56 @@ fn bad_wall_follow_params() {
     check_at(&text, &err(&text, &[]), "robots.leader.wall_follow.side", "rigth", &["unknown side \"rigth\""]);
     let text = edit(BASE, "distance_m = 0.05", "distance_m = 0.05\nkp_r = nan");
     check_at(&text, &err(&text, &[]), "robots.leader.wall_follow.kp_r", "kp_r", &["must be a finite number"]);
+}
+
+#[test]
+fn wall_follow_sensing_defaults_to_the_board_and_ir_needs_none() {
+    let s = ok(BASE, &[]);
+    let ControllerSpec::WallFollow(p) = &s.robots[0].controller else { panic!("not a wall follower") };
+    assert_eq!(p.sensing, WallSensing::Rab);
+    assert!(s.robots[0].controller.needs_rab() && s.robots[1].controller.needs_rab());
+    // sensing = "ir" without distance_m: the IR default set point, and a search
+    // circle of radius R + body (forward 3.9 rad/s, axle 0.053 m)
+    let text = edit(BASE, "distance_m = 0.05\n", "sensing = \"ir\"\n");
+    let s = ok(&text, &[]);
+    let ControllerSpec::WallFollow(p) = &s.robots[0].controller else { panic!("not a wall follower") };
+    assert_eq!(p.sensing, WallSensing::Ir(IrWallParams::default()));
+    assert_eq!(p.distance_m, builtin::IR_DEFAULT_DISTANCE_M);
+    assert!((p.search_turn_rad_s - 3.9 * 0.053 / (0.03 + 0.035)).abs() < 1e-12);
+    assert!(!s.robots[0].controller.needs_rab());
+    // a given R within range and a given search turn are kept
+    let s = ok(
+        BASE,
+        &[
+            "robots.leader.wall_follow.sensing=\"ir\"",
+            "robots.leader.wall_follow.distance_m=0.04",
+            "robots.leader.wall_follow.search_turn_rad_s=2",
+        ],
+    );
+    let ControllerSpec::WallFollow(p) = &s.robots[0].controller else { panic!("not a wall follower") };
+    assert_eq!((p.distance_m, p.search_turn_rad_s), (0.04, 2.0));
+}
+
+#[test]
+fn bad_wall_follow_sensing() {
+    let text = edit(BASE, "distance_m = 0.05", "distance_m = 0.05\nsensing = \"sonar\"");
+    check_at(
+        &text,
+        &err(&text, &[]),
+        "robots.leader.wall_follow.sensing",
+        "sonar",
+        &["unknown sensing \"sonar\"", "\"rab\", \"ir\""],
+    );
+    // the paper's R = 5 cm is beyond what the IR sensors can estimate a wall at
+    let text = edit(BASE, "distance_m = 0.05", "distance_m = 0.05\nsensing = \"ir\"");
+    let msg = check_at(
+        &text,
+        &err(&text, &[]),
+        "robots.leader.wall_follow.distance_m",
+        "distance_m",
+        &["0.05 m is beyond the IR wall estimate's range", "usable: 0 < distance_m <= 0.047 m"],
+    );
+    assert!(msg.contains("default 0.03"), "{msg}");
 }
 
 // -------------------------------------------------------- sensors and medium

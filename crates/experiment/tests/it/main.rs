@@ -2,6 +2,7 @@
 //! One integration-test binary for the crate (fast links on small machines).
 
 mod convoy;
+mod ir_leader;
 mod non_finite;
 mod own_arenas;
 mod paper;
