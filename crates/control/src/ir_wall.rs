@@ -9,15 +9,15 @@
 //!
 //! 1. **Per-sensor distance.** Each raw value is turned back into the distance
 //!    from the sensor to the wall by inverting the response table
-//!    [`epuck::IR_RESPONSE`] (the table the simulator's IR model reads through:
+//!    [`crate::epuck::IR_RESPONSE`] (the table the simulator's IR model reads through:
 //!    one source of truth), piecewise linearly as the table is interpolated
 //!    ([`distance_from_raw`]). A reading is used only if the distance is at most
 //!    [`IrWallParams::max_range_m`] (default 0.065 m, raw 85.6: the table's last
 //!    point, 0.07 m, reads 67.19, the same as nothing at all, and the noise there is
 //!    3.3 raw, so 0.065 m is 5 sigma above "nothing").
 //! 2. **Beam model.** A sensor reads the nearest obstacle over its beam, modelled
-//!    as the rays [`epuck::IR_RAY_OFFSETS_RAD`] around its mounting direction
-//!    [`epuck::IR_ANGLES_RAD`] (the simulator's model). A straight wall whose
+//!    as the rays [`crate::epuck::IR_RAY_OFFSETS_RAD`] around its mounting direction
+//!    [`crate::epuck::IR_ANGLES_RAD`] (the simulator's model). A straight wall whose
 //!    normal has bearing `beta` and lies at distance `rho` from the centre is read
 //!    by sensor `k` (at `p_k`, ray directions `u_kj`) at
 //!    `d_k = (rho - p_k . n) / max_j (u_kj . n)`, `n = (cos beta, sin beta)`.
@@ -45,9 +45,14 @@
 //! away as a white wall, `IrParams::body_reflection` in the simulator): a robot
 //! close behind or beside the leader is a wall to this estimate, where the R&B
 //! leader keeps only its own returns. docs/ir-leader.md measures what that costs
-//! with a follower close behind. With no sensor in range the estimate is invalid (`None`) and the wall
+//! with a follower close behind.
+//!
+//! # No wall in range
+//! With no side sensor in range the estimate is invalid (`None`) and the wall
 //! follower behaves exactly as when the R&B leader receives no return (it keeps its
-//! last command for `lost_hold_s`, then arcs toward the wall side).
+//! last command for `lost_hold_s`, then arcs toward the wall side; with IR sensing
+//! the scenario's default arc is a circle of radius `R + body` round the point
+//! where the wall was lost, docs/scenarios.md).
 //!
 //! # Range
 //! The IR estimate reaches much less far than the board (0.8 m): a sensor reads at
