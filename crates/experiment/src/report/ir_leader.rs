@@ -183,8 +183,10 @@ the fitted line cuts across the corner and the leader turns early and smoothly.\
 - **Convex corners, thin walls, pillars.** Round a wall's end or a pillar the wall leaves IR \
 range, where the board still sees the vertex. The IR leader then holds its last command and \
 searches on a circle of radius R + body round the point where it lost the wall (the IR \
-default of `search_turn_rad_s`, derived from the geometry, not fitted); with the R&B \
-leader's wider search arc it would leave the thin wall's end behind.\n\
+default of `search_turn_rad_s`, derived from the geometry, not fitted; the R&B leader's \
+default arc is wider than a wall's end needs). It finds the wall again, but swings wide \
+round the thin wall's ends: with the leader alone, that is where it does worse than the \
+R&B leader. Round the pillars, whose corners are less sharp, it does not.\n\
 - **Robots are walls to IR.** The board tells the leader's own returns from other robots' \
 signals; the IR sensors cannot. In the arenas shipped with a follower close behind, the IR \
 leader steers away from the follower as from a wall, and in the acute corners the two get \
@@ -306,4 +308,50 @@ pub fn write_ir_leader_report(s: &IrLeaderStudy, docs: &Path, command: &str) -> 
     );
     write_atomic(&path, md.as_bytes()).map_err(|source| ReportError::Io { path: path.clone(), source })?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cell(contacts: f64, laps: f64, rms_m: f64) -> Cell {
+        Cell {
+            contacts,
+            others_contacts: 0.0,
+            laps,
+            rms_m,
+            straight_rms_m: rms_m,
+            max_m: 2.0 * rms_m,
+            min_clearance_m: 0.01,
+        }
+    }
+
+    #[test]
+    fn the_verdict_says_only_what_the_figures_show() {
+        let rab = cell(0.0, 2.0, 0.004);
+        assert_eq!(verdict(&rab, &cell(0.0, 1.95, 0.0045)), "as the R&B leader");
+        assert_eq!(verdict(&rab, &cell(0.0, 2.0, 0.002)), "better: a smaller wall distance error");
+        assert_eq!(
+            verdict(&rab, &cell(3.0, 1.0, 0.02)),
+            "worse: more contacts, fewer laps, a larger wall distance error"
+        );
+        assert_eq!(
+            verdict(&cell(2.0, 2.0, 0.004), &cell(0.0, 2.0, 0.006)),
+            "worse: a larger wall distance error; better: fewer contacts"
+        );
+    }
+
+    #[test]
+    fn the_leader_alone_keeps_only_the_leader() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/arenas/thin-wall.toml");
+        let s = scenario::load(&dir, &leader_overrides("ir", Some(IR_DISTANCE_M)), Some(1))
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert!(s.robots.len() > 1);
+        let a = leader_alone(&s);
+        assert_eq!(a.robots.len(), 1);
+        assert_eq!(a.world.robots.len(), 1);
+        assert_eq!(a.robots[0].name, "leader");
+        assert_eq!(a.world.robots[0].name, "leader");
+        assert!(!a.robots[0].controller.needs_rab());
+    }
 }
