@@ -85,7 +85,9 @@ pub(crate) type Runner = dyn Fn(&Scenario, Option<&Path>) -> Result<RunResult, R
 
 fn real_runner(s: &Scenario, dir: Option<&Path>) -> Result<RunResult, RunError> {
     match dir {
-        Some(d) => run::run_to_dir(s, d, RunOptions { threads: 1, logs: true, plots: true }),
+        Some(d) => {
+            run::run_to_dir(s, d, RunOptions { threads: 1, logs: true, plots: true, ..Default::default() })
+        }
         None => run::simulate(s, 1),
     }
 }

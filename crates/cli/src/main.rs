@@ -16,7 +16,7 @@ use wallfollow_experiment::report::paper::{
     board_overrides, run_paper_study, run_paper_study_with, write_paper_report_with,
 };
 use wallfollow_experiment::report::{ReportError, bench, compare, ir_leader, performance as perf};
-use wallfollow_experiment::run::{RunOptions, run_to_dir_until};
+use wallfollow_experiment::run::{RunError, RunOptions, run_to_dir_until};
 use wallfollow_experiment::scenario::{self, ScenarioError};
 use wallfollow_experiment::{ErrorKind, OneLine};
 
@@ -77,6 +77,11 @@ enum Command {
         /// Skip trajectory.svg and trajectory.png.
         #[arg(long)]
         no_plots: bool,
+        /// Largest estimated size of trajectory.csv + detections.csv, bytes: a run
+        /// whose logs would be larger exits 2 before writing anything
+        /// (docs/scenarios.md, "Size of the outputs"); 0 means no limit.
+        #[arg(long, value_name = "BYTES", default_value_t = wallfollow_experiment::run::DEFAULT_MAX_OUTPUT_BYTES)]
+        max_output_bytes: u64,
     },
     /// Benchmarks; each prints one JSON line.
     Bench {
@@ -290,6 +295,7 @@ fn exit_code(e: &anyhow::Error) -> u8 {
             .or_else(|| cause.downcast_ref::<ReportError>().map(ReportError::kind))
             .or_else(|| cause.downcast_ref::<SweepError>().map(SweepError::kind))
             .or_else(|| cause.downcast_ref::<perf::PerfError>().map(perf::PerfError::kind))
+            .or_else(|| cause.downcast_ref::<RunError>().map(RunError::kind))
     });
     if kind == Some(ErrorKind::Input) { 2 } else { 1 }
 }
@@ -328,10 +334,16 @@ fn clap_exit(e: &clap::Error) -> ExitCode {
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Run { scenario, out, seed, set, threads, no_logs, no_plots } => {
+        Command::Run { scenario, out, seed, set, threads, no_logs, no_plots, max_output_bytes } => {
             let set = scenario::parse_overrides(&scenario, &set)?;
             let s = scenario::load(&scenario, &set, seed)?;
-            let opts = RunOptions { threads: capped("--threads", threads), logs: !no_logs, plots: !no_plots };
+            let max_output_bytes = if max_output_bytes == 0 { u64::MAX } else { max_output_bytes };
+            let opts = RunOptions {
+                threads: capped("--threads", threads),
+                logs: !no_logs,
+                plots: !no_plots,
+                max_output_bytes,
+            };
             let stop = stop_on_signals().context("cannot install the SIGINT/SIGTERM handlers")?;
             let result = run_to_dir_until(&s, &out, opts, &stop)
                 .with_context(|| format!("running {}", scenario.display()))?;

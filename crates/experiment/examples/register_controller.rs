@@ -151,7 +151,7 @@ fn demo() -> Result<(), String> {
     }
 
     let out = std::env::temp_dir().join(format!("wallfollow-custom-controller-{}", std::process::id()));
-    let opts = RunOptions { threads: 1, logs: true, plots: false };
+    let opts = RunOptions { threads: 1, logs: true, plots: false, ..Default::default() };
     let result = run::run_to_dir(&scenario, &out, opts).map_err(|e| e.to_string())?;
     let trajectory = std::fs::read_to_string(out.join("trajectory.csv")).map_err(|e| e.to_string())?;
     std::fs::remove_dir_all(&out).map_err(|e| e.to_string())?;

@@ -54,6 +54,21 @@ pub enum RunError {
         /// Steps of the whole run.
         steps: u64,
     },
+    /// The logs would be larger than [`RunOptions::max_output_bytes`]
+    /// ([`estimate_output`]): refused before anything is written, an input error.
+    #[error(
+        "the run would write about {} of logs ({}), more than the limit of {} (--max-output-bytes {limit}): \
+         use --no-logs, shorten the run, or raise --max-output-bytes",
+        human_bytes(estimate.total()),
+        estimate.describe(),
+        human_bytes(*limit)
+    )]
+    TooLarge {
+        /// The estimate.
+        estimate: OutputEstimate,
+        /// The limit, bytes.
+        limit: u64,
+    },
     /// The stop flag of [`run_to_dir_until`] was set (SIGINT or SIGTERM): the run
     /// ended early and wrote nothing.
     #[error(
@@ -65,6 +80,17 @@ pub enum RunError {
         /// Steps of the whole run.
         steps: u64,
     },
+}
+
+impl RunError {
+    /// [`ErrorKind::Input`](crate::ErrorKind::Input) for a run refused before it
+    /// started ([`RunError::TooLarge`]); a failure otherwise.
+    pub fn kind(&self) -> crate::ErrorKind {
+        match self {
+            RunError::TooLarge { .. } => crate::ErrorKind::Input,
+            _ => crate::ErrorKind::Failure,
+        }
+    }
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
@@ -80,11 +106,159 @@ pub struct RunOptions {
     pub logs: bool,
     /// Write trajectory.svg and trajectory.png.
     pub plots: bool,
+    /// Largest estimated size of the logs ([`estimate_output`]) a run may write,
+    /// bytes; a larger one is refused before anything is written
+    /// ([`RunError::TooLarge`]). `u64::MAX`: no limit.
+    pub max_output_bytes: u64,
 }
+
+/// Default [`RunOptions::max_output_bytes`]: 2 GB (2 x 10^9 bytes), a 5-hour run
+/// of the paper's two robots or 10 minutes of 100 robots.
+pub const DEFAULT_MAX_OUTPUT_BYTES: u64 = 2_000_000_000;
 
 impl Default for RunOptions {
     fn default() -> Self {
-        RunOptions { threads: 1, logs: true, plots: true }
+        RunOptions { threads: 1, logs: true, plots: true, max_output_bytes: DEFAULT_MAX_OUTPUT_BYTES }
+    }
+}
+
+/// What a run is estimated to write ([`estimate_output`]), bytes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct OutputEstimate {
+    /// Rows of trajectory.csv (robots x steps).
+    pub trajectory_rows: u64,
+    /// Bytes of trajectory.csv.
+    pub trajectory_bytes: u64,
+    /// Rows of detections.csv (estimated).
+    pub detection_rows: u64,
+    /// Bytes of detections.csv.
+    pub detections_bytes: u64,
+}
+
+impl OutputEstimate {
+    /// Both logs, bytes.
+    pub fn total(&self) -> u64 {
+        self.trajectory_bytes.saturating_add(self.detections_bytes)
+    }
+
+    fn describe(&self) -> String {
+        format!(
+            "trajectory.csv {} in {} rows, detections.csv {} in about {} rows",
+            human_bytes(self.trajectory_bytes),
+            self.trajectory_rows,
+            human_bytes(self.detections_bytes),
+            self.detection_rows
+        )
+    }
+}
+
+/// `n` bytes as `1.2 GB`, `340 MB`, `12 kB` or `512 B` (powers of 1000).
+pub fn human_bytes(n: u64) -> String {
+    let v = n as f64;
+    if n >= 1_000_000_000 {
+        format!("{:.1} GB", v / 1e9)
+    } else if n >= 1_000_000 {
+        format!("{:.0} MB", v / 1e6)
+    } else if n >= 1_000 {
+        format!("{:.0} kB", v / 1e3)
+    } else {
+        format!("{n} B")
+    }
+}
+
+/// Bytes of one CSV record written by the logs' writer.
+fn record_bytes(fields: &[&str]) -> u64 {
+    let mut w = csv::WriterBuilder::new().terminator(csv::Terminator::Any(b'\n')).from_writer(Vec::new());
+    // writing into memory cannot fail
+    let _ = w.write_record(fields);
+    w.into_inner().map_or(0, |v| v.len() as u64)
+}
+
+/// The logs' size, before a run (docs/scenarios.md, "Size of the outputs"):
+///
+/// - trajectory.csv: one row per robot per step, `steps x robots` rows; each
+///   robot's row is measured by writing, with the logs' own CSV writer, a row of
+///   that robot's name and the widest values it can hold (time at the end of the
+///   run, coordinates at the arena's largest, wheel speeds at the limit x gain,
+///   the longest mode name, the longest robot name as steered sender).
+/// - detections.csv: per robot and step, `own + copies x heard` rows, where `own`
+///   is 2 with own returns (the measured average is 1.5 on paper-fig4), `copies`
+///   1.5 with reflections (1 without; 2.0 and 1.2 measured on paper-fig5 and
+///   convoy-10) and `heard` the robots in reception range: the others, but at
+///   most as many bodies as fit in a disc of `range_m` (`((range_m + r) / r)^2`
+///   for the smallest body radius r); at most `max_messages` if capped, 0 with the
+///   medium off. A row is measured like a trajectory row.
+///
+/// summary.json and the plots are a few hundred kB whatever the run, and not
+/// counted.
+pub fn estimate_output(s: &Scenario) -> OutputEstimate {
+    let steps = step_count(s);
+    let n = s.world.robots.len() as u64;
+    let t = format!("{:.3}", steps as f64 * s.world.dt_s);
+    let coord =
+        s.world.walls.iter().flat_map(|w| &w.points).map(|p| p.x.abs().max(p.y.abs())).fold(1.0, f64::max);
+    let xy = format!("{:.6}", -coord);
+    let longest = s.robots.iter().map(|r| r.name.as_str()).max_by_key(|n| n.len()).unwrap_or("");
+    let modes = ["wall_follow", "wall_lost", "tracking", "avoiding", "target_lost", "braitenberg"];
+    let mode = modes.iter().copied().max_by_key(|m| m.len()).unwrap_or("");
+    let mut trajectory_bytes = 0u64;
+    for (spec, r) in s.world.robots.iter().zip(&s.robots) {
+        let wheel = format!("{:.4}", -spec.body.max_wheel_rad_s * spec.motor_gain[0].max(spec.motor_gain[1]));
+        let row = [
+            t.as_str(),
+            &r.name,
+            &xy,
+            &xy,
+            "-3.141593",
+            mode,
+            &wheel,
+            &wheel,
+            "0.300000",
+            &steps.to_string(),
+            "4095",
+            longest,
+            "corner",
+        ];
+        trajectory_bytes = trajectory_bytes.saturating_add(record_bytes(&row).saturating_mul(steps));
+    }
+    let rab = &s.world.rab;
+    let per_robot_step = if rab.enabled {
+        let r_min = s.world.robots.iter().map(|r| r.body.radius_m).fold(f64::INFINITY, f64::min);
+        let fit = ((rab.range_m + r_min) / r_min).powi(2);
+        let heard = ((n.saturating_sub(1)) as f64).min(fit);
+        let own = if rab.own_returns { 2.0 } else { 0.0 };
+        let copies = if rab.reflections { 1.5 } else { 1.0 };
+        let rows = own + copies * heard;
+        if rab.max_messages > 0 { rows.min(rab.max_messages as f64) } else { rows }
+    } else {
+        0.0
+    };
+    let detection_rows = (per_robot_step * (n as f64) * steps as f64).ceil().min(u64::MAX as f64) as u64;
+    let range = format!("{:.6}", rab.range_m / rab.wall_reflectivity.max(1e-9));
+    let surface = format!(
+        "wall{}.segment{}",
+        s.world.walls.len(),
+        s.world.walls.iter().map(|w| w.points.len()).max().unwrap_or(0)
+    );
+    let det_row = [
+        t.as_str(),
+        longest,
+        "12",
+        longest,
+        "-3.141593",
+        &range,
+        "corner",
+        if surface.len() > longest.len() { &surface } else { longest },
+        "-3.141593",
+        &range,
+        "0",
+    ];
+    let detections_bytes = record_bytes(&det_row).saturating_mul(detection_rows);
+    OutputEstimate {
+        trajectory_rows: n.saturating_mul(steps),
+        trajectory_bytes,
+        detection_rows,
+        detections_bytes,
     }
 }
 
@@ -477,6 +651,12 @@ pub fn run_to_dir_until(
     opts: RunOptions,
     stop: &AtomicBool,
 ) -> Result<RunResult, RunError> {
+    if opts.logs {
+        let estimate = estimate_output(s);
+        if estimate.total() > opts.max_output_bytes {
+            return Err(RunError::TooLarge { estimate, limit: opts.max_output_bytes });
+        }
+    }
     fs::create_dir_all(out).map_err(io_err(out))?;
     let mut logs = if opts.logs { Some(Logs::create(out)?) } else { None };
     let result = run_inner(s, opts.threads, logs.as_mut(), stop)?;

@@ -335,3 +335,40 @@ fn values_at_the_bounds_run_a_few_steps_to_finite_results() {
         assert!(!traj.contains("NaN") && !traj.contains("inf"), "{set}: {traj}");
     }
 }
+
+/// Issue #12, case 2 (66 MB/s of logs): a run whose logs are estimated above
+/// `--max-output-bytes` (default 2 GB) exits 2 before writing anything, one line
+/// naming the file and the estimate; `--no-logs`, a higher limit or 0 (no limit)
+/// lets it run.
+#[test]
+fn a_run_whose_logs_would_be_too_large_exits_2_before_writing() {
+    let tmp = TempDir::new("too-large");
+    let out = tmp.join("out");
+    let fig5 = shipped("paper-fig5.toml");
+    let run = |extra: &[&str]| {
+        let mut args =
+            vec!["run".to_owned(), fig5.display().to_string(), "--out".into(), out.display().to_string()];
+        args.extend(extra.iter().map(|s| (*s).to_owned()));
+        wallfollow(&args)
+    };
+    // 10^6 s of the paper's two robots: 62.5 million trajectory rows, several GB
+    let o = run(&["--set", "experiment.duration_s=1e6"]);
+    let head = format!("error: running {}: the run would write about ", fig5.display());
+    assert_one_line_exit_2(
+        &o,
+        &[&head, "GB of logs", "trajectory.csv", "62500000 rows", "--max-output-bytes 2000000000"],
+    );
+    assert!(!out.exists(), "nothing is written");
+    // a small limit refuses a short run too, and says what to do
+    let o = run(&["--set", "experiment.duration_s=1", "--max-output-bytes", "1000"]);
+    assert_one_line_exit_2(&o, &["more than the limit of 1000 B (--max-output-bytes 1000)", "use --no-logs"]);
+    assert!(!out.exists(), "nothing is written");
+    // the limit is on the logs only
+    let o =
+        run(&["--set", "experiment.duration_s=1", "--max-output-bytes", "1000", "--no-logs", "--no-plots"]);
+    assert_success(&o, "--no-logs under a small limit");
+    for limit in ["1000000", "0"] {
+        let o = run(&["--set", "experiment.duration_s=1", "--max-output-bytes", limit, "--no-plots"]);
+        assert_success(&o, &format!("--max-output-bytes {limit}"));
+    }
+}

@@ -46,7 +46,7 @@ fn a_non_finite_run_leaves_the_output_folder_as_it_was() {
     fs::write(dir.join("trajectory.csv"), "earlier log\n").unwrap();
     let s = fig5_with_huge_wheels();
     for logs in [true, false] {
-        let opts = RunOptions { threads: 2, logs, plots: true };
+        let opts = RunOptions { threads: 2, logs, plots: true, ..Default::default() };
         let e = run_to_dir_until(&s, &dir, opts, &AtomicBool::new(false)).expect_err("a NaN run fails");
         assert!(matches!(e, RunError::NonFinite { step: 1, .. }), "{e}");
         let mut names: Vec<String> = fs::read_dir(&dir)
@@ -57,6 +57,28 @@ fn a_non_finite_run_leaves_the_output_folder_as_it_was() {
         assert_eq!(names, ["summary.json", "trajectory.csv"], "no temporary or partial file is left");
         assert_eq!(fs::read_to_string(dir.join("summary.json")).unwrap(), "earlier run\n");
         assert_eq!(fs::read_to_string(dir.join("trajectory.csv")).unwrap(), "earlier log\n");
+    }
+    let _ = fs::remove_dir_all(&dir);
+}
+
+/// The estimate of the logs' size is close to what a run writes, a little above
+/// (docs/scenarios.md, "Size of the outputs").
+#[test]
+fn the_output_estimate_is_close_to_the_logs_written() {
+    use wallfollow_experiment::run::{estimate_output, run_to_dir};
+    let dir = std::env::temp_dir().join(format!("wallfollow-estimate-{}", std::process::id()));
+    for name in ["paper-fig4.toml", "paper-fig5.toml", "convoy-10.toml"] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios").join(name);
+        let mut s = scenario::load(&path, &[], None).expect("loads");
+        s.duration_s = 20.0;
+        let e = estimate_output(&s);
+        let _ = fs::remove_dir_all(&dir);
+        run_to_dir(&s, &dir, RunOptions { plots: false, ..Default::default() }).expect("runs");
+        let size = |f: &str| fs::metadata(dir.join(f)).unwrap().len() as f64;
+        let traj = e.trajectory_bytes as f64 / size("trajectory.csv");
+        let det = e.detections_bytes as f64 / size("detections.csv");
+        assert!((1.0..1.4).contains(&traj), "{name}: trajectory estimate / actual = {traj}");
+        assert!((0.7..2.5).contains(&det), "{name}: detections estimate / actual = {det}");
     }
     let _ = fs::remove_dir_all(&dir);
 }
