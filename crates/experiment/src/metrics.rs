@@ -442,9 +442,9 @@ struct WallAcc {
     /// floor a smooth follower's zigzag cannot go below: a follower is measured
     /// against its leader's trail, and it cannot see millimetre wiggles through
     /// range & bearing noise to copy them, so driving smoothly leaves the leader's
-    /// wiggle in its score. Kept for the whole run, one sample per straight step,
-    /// like `FollowAcc::straight_series`.
-    straight_series: Vec<(u64, f64, f64)>,
+    /// wiggle in its score. Streamed ([`Zigzag`]): its memory is the long window
+    /// (about 200 resampled values), whatever the run's length.
+    straight_series: Zigzag,
     /// Distance the centre travelled, m, and where it was at the last step.
     travelled: f64,
     last_pos: Option<Vec2>,
@@ -467,8 +467,8 @@ struct FollowAcc {
     straight_avoid_steps: u64,
     lost_steps: u64,
     /// signed path deviation on straight stretches, as (step, arc length travelled
-    /// m, deviation m), for the zigzag ([`zigzag_rms`])
-    straight_series: Vec<(u64, f64, f64)>,
+    /// m, deviation m), streamed into the zigzag ([`Zigzag`], [`zigzag_rms`])
+    straight_series: Zigzag,
     last_turn_sign: i8,
     reversals: u64,
     /// heading change accumulated in the current turn-rate window, rad, and its steps
@@ -554,8 +554,12 @@ const TRAIL_BACK_M: f64 = 1.0;
 
 /// The last [`TRAIL_WINDOW_M`] of a trail (points are about [`TRAIL_STEP_M`] apart).
 fn recent(trail: &[Vec2]) -> &[Vec2] {
-    let n = (TRAIL_WINDOW_M / TRAIL_STEP_M) as usize + 2;
-    &trail[trail.len().saturating_sub(n)..]
+    &trail[trail.len().saturating_sub(recent_len())..]
+}
+
+/// Points of [`recent`]: [`TRAIL_WINDOW_M`] / [`TRAIL_STEP_M`] + 2.
+fn recent_len() -> usize {
+    (TRAIL_WINDOW_M / TRAIL_STEP_M) as usize + 2
 }
 
 impl Metrics {
@@ -575,7 +579,7 @@ impl Metrics {
                         distance_m: *distance_m,
                         err: Stat::default(),
                         straight: Stat::default(),
-                        straight_series: Vec::new(),
+                        straight_series: Zigzag::default(),
                         travelled: 0.0,
                         last_pos: None,
                     }),
@@ -639,6 +643,12 @@ impl Metrics {
             let trail = &mut self.trails[i];
             if trail.last().is_none_or(|q| (*q - p).norm() >= TRAIL_STEP_M) {
                 trail.push(p);
+                // only the last `recent` points are ever read: keep at most twice
+                // as many, so a trail's memory does not grow with the run
+                let keep = recent_len();
+                if trail.len() >= 2 * keep {
+                    trail.drain(..trail.len() - keep);
+                }
             }
         }
         for i in 0..self.robots.len() {
@@ -670,7 +680,7 @@ impl Metrics {
                         if straight {
                             acc.straight.add(e);
                             // signed: positive when farther from the wall than R
-                            acc.straight_series.push((step, acc.travelled, e));
+                            acc.straight_series.push(step, acc.travelled, e);
                         }
                     }
                 }
@@ -705,7 +715,7 @@ impl Metrics {
                         // signed deviation: positive to the left of the leader's path,
                         // at the arc length travelled after this step
                         let s = f.travelled + ds;
-                        f.straight_series.push((step, s, signed_polyline_distance(trail, p)));
+                        f.straight_series.push(step, s, signed_polyline_distance(trail, p));
                     }
                     let avoiding = st_dec.mode == Mode::Avoiding;
                     if near_convex {
@@ -810,7 +820,7 @@ impl Metrics {
                 m.straight_wall_distance_error_rms_m = Some(w.straight.rms());
                 m.straight_wall_distance_error_max_m = Some(w.straight.max());
                 // its own zigzag, m: what a follower driving straight scores
-                m.zigzag_rms_m = Some(zigzag_rms(&w.straight_series));
+                m.zigzag_rms_m = Some(w.straight_series.rms());
             }
             m.laps = acc.lap.as_ref().map(LapAcc::laps);
             if let Some(f) = &acc.follow {
@@ -823,7 +833,7 @@ impl Metrics {
                 m.straight_path_deviation_max_m = Some(f.straight_dev.max());
                 m.concave_path_deviation_max_m = Some(f.concave_max);
                 m.convex_path_deviation_max_m = Some(f.convex_max);
-                m.zigzag_rms_m = Some(zigzag_rms(&f.straight_series));
+                m.zigzag_rms_m = Some(f.straight_series.rms());
                 let per_m = if f.travelled > 0.0 { f.reversals as f64 / f.travelled } else { 0.0 };
                 m.turn_reversals_per_m = Some(per_m);
                 m.mirror_lock_fraction = Some(f.mirror_steps as f64 / steps);
@@ -892,6 +902,99 @@ pub const ZIGZAG_STEP_M: f64 = 0.002;
 /// half long window at each end of a run (runs shorter than the long window add
 /// nothing); 0 without samples.
 pub fn zigzag_rms(series: &[(u64, f64, f64)]) -> f64 {
+    let mut z = Zigzag::default();
+    for &(step, s, v) in series {
+        z.push(step, s, v);
+    }
+    z.rms()
+}
+
+/// [`zigzag_rms`] streamed: samples go in one at a time ([`Zigzag::push`]) and only
+/// the current run's last `2 round(ZIGZAG_LONG_M / (2 ZIGZAG_STEP_M)) + 2` prefix
+/// sums of the resampled signal are kept (202 numbers, 1.6 KB), so its memory does
+/// not grow with the run. It does the same arithmetic in the same order as the
+/// whole-series computation, so the result is identical to the last bit.
+#[derive(Debug, Clone, Default)]
+pub struct Zigzag {
+    /// Step of the last sample, `None` before the first.
+    last_step: Option<u64>,
+    /// The current run: arc length of its first sample, m; arc length and value of
+    /// its last sample that advanced.
+    s0: f64,
+    s_prev: f64,
+    v_prev: f64,
+    /// Resampled values of the current run so far.
+    len: usize,
+    /// Prefix sums of the resampled values: `prefix[i]` is the sum of the first `i`,
+    /// for `i` from `first`.
+    prefix: std::collections::VecDeque<f64>,
+    first: usize,
+    stat: Stat,
+}
+
+impl Zigzag {
+    /// Adds the sample `(step, arc length m, value m)`; a step that does not follow
+    /// the previous sample's starts a new run.
+    pub fn push(&mut self, step: u64, s: f64, v: f64) {
+        let consecutive = self.last_step.is_some_and(|l| l.checked_add(1) == Some(step));
+        self.last_step = Some(step);
+        if !consecutive {
+            (self.s0, self.s_prev, self.v_prev) = (s, s, v);
+            self.len = 0;
+            self.first = 0;
+            self.prefix.clear();
+            self.prefix.push_back(0.0);
+            self.sample(v);
+            return;
+        }
+        // resampled every ZIGZAG_STEP_M of travel (linear interpolation; samples that
+        // do not advance are skipped)
+        if s <= self.s_prev {
+            return;
+        }
+        loop {
+            let target = self.s0 + self.len as f64 * ZIGZAG_STEP_M;
+            if target > s {
+                break;
+            }
+            let x = self.v_prev + (v - self.v_prev) * (target - self.s_prev) / (s - self.s_prev);
+            self.sample(x);
+        }
+        (self.s_prev, self.v_prev) = (s, v);
+    }
+
+    /// One resampled value of the current run: once the long window around a value
+    /// is complete, its band-passed value goes into the RMS.
+    fn sample(&mut self, x: f64) {
+        let half_long = (ZIGZAG_LONG_M / (2.0 * ZIGZAG_STEP_M)).round() as usize;
+        let half_short = (ZIGZAG_SHORT_M / (2.0 * ZIGZAG_STEP_M)).round() as usize;
+        let last = self.prefix.back().copied().unwrap_or(0.0);
+        self.prefix.push_back(last + x);
+        self.len += 1;
+        let g = self.len - 1;
+        if g >= 2 * half_long {
+            let k = g - half_long;
+            let p = |i: usize| self.prefix[i - self.first];
+            let mean = |k: usize, h: usize| (p(k + h + 1) - p(k - h)) / (2 * h + 1) as f64;
+            let v = mean(k, half_short) - mean(k, half_long);
+            self.stat.add(v);
+        }
+        // the next value needs prefix sums from index g + 1 - 2 half_long on
+        while self.prefix.len() > 2 * half_long + 2 {
+            self.prefix.pop_front();
+            self.first += 1;
+        }
+    }
+
+    /// The zigzag so far, m (0 without samples).
+    pub fn rms(&self) -> f64 {
+        self.stat.rms()
+    }
+}
+
+/// The whole-series computation [`Zigzag`] streams, kept to check it against.
+#[cfg(test)]
+fn zigzag_rms_whole(series: &[(u64, f64, f64)]) -> f64 {
     let half_long = (ZIGZAG_LONG_M / (2.0 * ZIGZAG_STEP_M)).round() as usize;
     let half_short = (ZIGZAG_SHORT_M / (2.0 * ZIGZAG_STEP_M)).round() as usize;
     let mut stat = Stat::default();
@@ -920,6 +1023,7 @@ pub fn zigzag_rms(series: &[(u64, f64, f64)]) -> f64 {
 
 /// Values of `(step, arc length, value)` samples at arc lengths `s_0 + k step`
 /// (linear interpolation between samples; samples that do not advance are skipped).
+#[cfg(test)]
 fn resample(run: &[(u64, f64, f64)], step: f64) -> Vec<f64> {
     let Some(&(_, s0, v0)) = run.first() else { return Vec::new() };
     let mut out = vec![v0];
@@ -1001,6 +1105,32 @@ mod tests {
     /// one straight run.
     fn along(len: f64, f: impl Fn(f64) -> f64) -> Vec<(u64, f64, f64)> {
         (0..=(len / 0.0026) as u64).map(|k| (k, k as f64 * 0.0026, f(k as f64 * 0.0026))).collect()
+    }
+
+    /// The streamed zigzag equals the whole-series one to the last bit, on runs
+    /// with gaps, repeated arc lengths and noise.
+    #[test]
+    fn streamed_zigzag_is_bit_identical_to_the_whole_series() {
+        let mut series = Vec::new();
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut step, mut s) = (0u64, 0.0);
+        for _ in 0..20_000 {
+            step += if rnd() < 0.002 { 2 + (rnd() * 5.0) as u64 } else { 1 };
+            s += if rnd() < 0.05 { 0.0 } else { rnd() * 0.006 };
+            series.push((step, s, 0.01 * (s * 40.0).sin() + 0.002 * (rnd() - 0.5)));
+        }
+        for n in [0, 1, 150, 201, 202, 203, 500, 5_000, 20_000] {
+            let a = zigzag_rms(&series[..n]);
+            let b = zigzag_rms_whole(&series[..n]);
+            assert_eq!(a.to_bits(), b.to_bits(), "{n}: {a} vs {b}");
+        }
+        assert!(zigzag_rms(&series) > 0.0);
     }
 
     #[test]

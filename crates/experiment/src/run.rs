@@ -304,7 +304,10 @@ impl Summary {
 pub struct RunResult {
     /// summary.json's content.
     pub summary: Summary,
-    /// Robots' paths (world m), decimated to 1 mm, for plots.
+    /// Robots' paths (world m), decimated to 1 mm, for plots. A run to a directory
+    /// without plots ([`RunOptions::plots`] false) does not record them: each path
+    /// is then only the start point (they were its one memory growing with the run,
+    /// 16 bytes per mm travelled per robot).
     pub paths: Vec<Vec<[f64; 2]>>,
     /// Robots' final poses (x m, y m, theta rad).
     pub final_poses: Vec<[f64; 3]>,
@@ -491,13 +494,14 @@ pub fn provenance_name(p: &Provenance) -> &'static str {
 
 /// Runs a scenario in memory (no files): metrics and paths.
 pub fn simulate(s: &Scenario, threads: usize) -> Result<RunResult, RunError> {
-    run_inner(s, threads, None, &AtomicBool::new(false))
+    run_inner(s, threads, None, true, &AtomicBool::new(false))
 }
 
 fn run_inner(
     s: &Scenario,
     threads: usize,
     mut logs: Option<&mut Logs>,
+    record_paths: bool,
     stop: &AtomicBool,
 ) -> Result<RunResult, RunError> {
     let mut sim = build(s)?;
@@ -514,7 +518,7 @@ fn run_inner(
         sim.step();
         check_finite(&sim, &names, step + 1, steps)?;
         metrics.observe(&sim);
-        for (path, st) in paths.iter_mut().zip(sim.states()) {
+        for (path, st) in paths.iter_mut().zip(sim.states()).filter(|_| record_paths) {
             let last = path[path.len() - 1];
             // sqrt is exact in IEEE 754; std's hypot is the platform's C library
             let (dx, dy) = (last[0] - st.pose.x, last[1] - st.pose.y);
@@ -659,7 +663,7 @@ pub fn run_to_dir_until(
     }
     fs::create_dir_all(out).map_err(io_err(out))?;
     let mut logs = if opts.logs { Some(Logs::create(out)?) } else { None };
-    let result = run_inner(s, opts.threads, logs.as_mut(), stop)?;
+    let result = run_inner(s, opts.threads, logs.as_mut(), opts.plots, stop)?;
     let stopped = || {
         stop.load(Ordering::Relaxed)
             .then_some(RunError::Interrupted { step: result.steps, steps: result.steps })
