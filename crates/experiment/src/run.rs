@@ -569,7 +569,11 @@ fn check_finite(sim: &Simulation, names: &[String], step: u64, steps: u64) -> Re
 }
 
 /// [`RunError::NonFinite`] for the first metric of `summary` that is not finite
-/// (it would be written as `null`), robots in name order.
+/// (it would be written as `null`), robots in name order. A robot's absent
+/// metrics are left out of summary.json, so a `null` there is a NaN or an
+/// infinity. The convoy's string gains are not checked: they are `None` (`null`)
+/// by design when a predecessor's deviation is 0 (an infinite gain, as in short
+/// runs) and whenever they are not finite ([`ConvoyMetrics`]).
 fn check_finite_metrics(summary: &Summary, steps: u64) -> Result<(), RunError> {
     let bad = |robot: &str, name: &str| RunError::NonFinite {
         robot: robot.to_owned(),
@@ -584,13 +588,6 @@ fn check_finite_metrics(summary: &Summary, steps: u64) -> Result<(), RunError> {
                 if v.is_null() {
                     return Err(bad(robot, name));
                 }
-            }
-        }
-    }
-    if let Some(convoy) = value.get("convoy").and_then(|c| c.as_object()) {
-        for (name, v) in convoy {
-            if v.is_null() || v.as_array().is_some_and(|a| a.iter().any(|x| x.is_null())) {
-                return Err(bad("convoy", name));
             }
         }
     }

@@ -361,7 +361,7 @@ fn a_run_whose_logs_would_be_too_large_exits_2_before_writing() {
     assert!(!out.exists(), "nothing is written");
     // a small limit refuses a short run too, and says what to do
     let o = run(&["--set", "experiment.duration_s=1", "--max-output-bytes", "1000"]);
-    assert_one_line_exit_2(&o, &["more than the limit of 1000 B (--max-output-bytes 1000)", "use --no-logs"]);
+    assert_one_line_exit_2(&o, &["more than the limit of 1 kB (--max-output-bytes 1000)", "use --no-logs"]);
     assert!(!out.exists(), "nothing is written");
     // the limit is on the logs only
     let o =
@@ -370,5 +370,55 @@ fn a_run_whose_logs_would_be_too_large_exits_2_before_writing() {
     for limit in ["1000000", "0"] {
         let o = run(&["--set", "experiment.duration_s=1", "--max-output-bytes", limit, "--no-plots"]);
         assert_success(&o, &format!("--max-output-bytes {limit}"));
+    }
+}
+
+/// The inputs the fuzzer and the proptest oracle found (issue #12; copied from
+/// /work/fuzz-findings, each with its note in its first comment lines), replayed
+/// with their `#set` lines: refused with one line naming the field, or run to
+/// finite results, never a panic, a hang or NaN with exit 0.
+#[test]
+fn fuzz_findings_are_refused_or_run_to_finite_results() {
+    let tmp = TempDir::new("findings");
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/it/findings");
+    // (file, Some(field) if refused, None if it runs)
+    let cases = [
+        ("convoy-short-run-infinite-gain-fails.toml", None),
+        ("dt-tiny-unbounded-steps.toml", Some("experiment.dt_s: must be at least 1e-4 s")),
+        ("grid-added-robot-1e300.toml", Some("robots.fz0.pose: must be at most 1000 m")),
+        ("grid-huge-pose-fuzz-raw.toml", Some("robots.leader.pose: must be at most 1000 m")),
+        ("grid-overflow-huge-pose.toml", Some("robots.r1.pose: must be at least -1000 m")),
+    ];
+    let mut files: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".toml"))
+        .collect();
+    files.sort();
+    let mut listed: Vec<String> = cases.iter().map(|c| c.0.to_owned()).collect();
+    listed.sort();
+    assert_eq!(files, listed, "every finding has a case here");
+    for (i, (file, refused)) in cases.into_iter().enumerate() {
+        let path = dir.join(file);
+        let text = String::from_utf8(read(&path)).unwrap();
+        let out = tmp.join(format!("out{i}"));
+        let mut args =
+            vec!["run".to_owned(), path.display().to_string(), "--out".into(), out.display().to_string()];
+        for set in text.lines().filter_map(|l| l.strip_prefix("#set ")) {
+            args.extend(["--set".to_owned(), set.trim().to_owned()]);
+        }
+        args.push("--no-plots".into());
+        let o = wallfollow(&args);
+        match refused {
+            Some(part) => {
+                assert_one_line_exit_2(&o, &[&format!("error: {}", path.display()), part]);
+                assert!(!out.exists(), "{file}: nothing is written");
+            }
+            None => {
+                assert_success(&o, file);
+                let summary = String::from_utf8(read(&out.join("summary.json"))).unwrap();
+                assert!(!summary.contains("NaN"), "{file}: {summary}");
+            }
+        }
     }
 }
