@@ -422,3 +422,32 @@ fn fuzz_findings_are_refused_or_run_to_finite_results() {
         }
     }
 }
+
+/// Issue #12, case 8: the trajectory plot's pixel size does not grow with the
+/// number of robots (the PNG was 148 + 26 N pixels high).
+#[test]
+fn the_plot_size_does_not_grow_with_the_robot_count() {
+    use std::fmt::Write as _;
+    let tmp = TempDir::new("plot-size");
+    let png_size = |n: usize| {
+        let mut text = String::from(
+            "name = \"many\"\n[experiment]\nduration_s = 0.1\nseed = 1\n[[arena.walls]]\n\
+             points = [[0, 0], [10, 0], [10, 10], [0, 10]]\nclosed = true\n",
+        );
+        for i in 0..n {
+            let (x, y) = (0.5 + (i % 40) as f64 * 0.2, 0.5 + (i / 40) as f64 * 0.2);
+            let _ = write!(
+                text,
+                "[[robots]]\nname = \"r{i}\"\npose = [{x}, {y}, 0]\ncontroller = \"braitenberg\"\n"
+            );
+        }
+        let file = tmp.write(&format!("many-{n}.toml"), &text);
+        let out = tmp.join(format!("out-{n}"));
+        run_ok(&file, &out, &["--no-logs"]);
+        let png = read(&out.join("trajectory.png"));
+        // the IHDR chunk: width and height, big-endian, at bytes 16..24
+        let be = |b: &[u8]| u32::from_be_bytes([b[0], b[1], b[2], b[3]]);
+        (be(&png[16..20]), be(&png[20..24]))
+    };
+    assert_eq!(png_size(60), png_size(400));
+}
