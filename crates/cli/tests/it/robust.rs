@@ -451,3 +451,28 @@ fn the_plot_size_does_not_grow_with_the_robot_count() {
     };
     assert_eq!(png_size(60), png_size(400));
 }
+
+/// Issue #12, case 6: an over-long array is rejected (as docs/scenarios.md says),
+/// from `--set` as from the file: exit 2, one line naming the field.
+#[test]
+fn over_long_arrays_are_rejected() {
+    let tmp = TempDir::new("long-array");
+    let out = tmp.join("out");
+    let fig5 = shipped("paper-fig5.toml");
+    let o = wallfollow([
+        "run",
+        &fig5.display().to_string(),
+        "--out",
+        &out.display().to_string(),
+        "--set",
+        "robots.leader.pose=[0.3, 0.075, 0.0, 9.0]",
+    ]);
+    assert_one_line_exit_2(&o, &["robots.leader.pose", "expected exactly 3 numbers, got 4"]);
+    let text = String::from_utf8(read(&fig5))
+        .unwrap()
+        .replace("motor_gain = [1.0, 0.98]", "motor_gain = [1.0, 0.98, 1.0]");
+    let file = tmp.write("long.toml", &text);
+    let o = wallfollow(["validate", &file.display().to_string()]);
+    assert_one_line_exit_2(&o, &["robots.leader.motor_gain", "expected exactly 2 numbers, got 3"]);
+    assert!(!out.exists());
+}

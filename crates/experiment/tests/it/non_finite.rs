@@ -82,3 +82,21 @@ fn the_output_estimate_is_close_to_the_logs_written() {
     }
     let _ = fs::remove_dir_all(&dir);
 }
+
+/// Issue #12, item 10: a run to a directory without plots keeps no path (the plot
+/// paths were the memory that grew with the run); with plots it keeps one.
+#[test]
+fn a_run_without_plots_records_no_path() {
+    use wallfollow_experiment::run::run_to_dir;
+    let dir = std::env::temp_dir().join(format!("wallfollow-nopaths-{}", std::process::id()));
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper-fig5.toml");
+    let mut s = scenario::load(&path, &[], None).expect("loads");
+    s.duration_s = 5.0;
+    let _ = fs::remove_dir_all(&dir);
+    let bare = run_to_dir(&s, &dir, RunOptions { logs: false, plots: false, ..Default::default() }).unwrap();
+    assert!(bare.paths.iter().all(|p| p.len() == 1), "only the start point");
+    let full = simulate(&s, 1).unwrap();
+    assert!(full.paths.iter().all(|p| p.len() > 100), "a path for the plots");
+    assert_eq!(bare.summary, full.summary, "the metrics do not depend on it");
+    let _ = fs::remove_dir_all(&dir);
+}
