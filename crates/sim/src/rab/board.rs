@@ -52,6 +52,9 @@
 //! 7. The controller reads, in arrival order, what was decoded since its last period
 //!    (at most [`BoardParams::queue_len`]).
 //!
+//! A frame's provenance (and true bearing and path, in the logs) is that of the copy
+//! that brings the most light to the receivers that decoded it.
+//!
 //! The frames' geometry is that of the start of the step (poses then), although
 //! the frames read were sent up to a period and a frame earlier.
 
@@ -139,8 +142,9 @@ struct Firmware {
 struct Signal {
     sender: RobotId,
     peaks: [f64; N_RX],
-    /// Index (in the copies) of the strongest copy: the frame's provenance.
-    strongest: usize,
+    /// The sender's copies: `copies[first..end]`.
+    first: usize,
+    end: usize,
 }
 
 /// One frame on the air near the receiver.
@@ -172,6 +176,17 @@ fn lobe(k: f64, c: f64) -> f64 {
         c * c
     } else {
         exp(k * ln(c))
+    }
+}
+
+/// A noiseless copy's intensity, 1/m: `1 / d_eq` for another robot's message;
+/// `rho_wall / 2d` for an own return that reads `d` (calibrated on walls).
+#[inline]
+fn intensity(me: usize, p: &RabParams, c: &Detection) -> f64 {
+    if c.reading.sender as usize == me {
+        p.wall_reflectivity / (2.0 * c.reading.range_m)
+    } else {
+        1.0 / c.reading.range_m
     }
 }
 
@@ -338,7 +353,7 @@ impl RabMedium {
                     break; // queue full: the rest are dropped
                 }
                 let sg = &signals[a.signal];
-                let c = &copies[sg.strongest];
+                let c = &copies[sg.first + board.dominant(me, p, &copies[sg.first..sg.end], &peaks)];
                 let zb = crate::normal::standard_normal(rng);
                 let bearing = wrap_angle(fw.angle + zb * p.bearing_noise_rad);
                 let d_eq = board.cal * COUNTS_PER_INV_M / fw.range_raw;
@@ -377,25 +392,32 @@ impl Board {
         let mut i = 0;
         while i < copies.len() {
             let sender = copies[i].reading.sender;
-            let mut sg = Signal { sender, peaks: [0.0; N_RX], strongest: i };
-            let mut best = 0.0;
+            let mut sg = Signal { sender, peaks: [0.0; N_RX], first: i, end: i };
             while i < copies.len() && copies[i].reading.sender == sender {
                 let c = &copies[i];
-                let inten = if sender as usize == me {
-                    p.wall_reflectivity / (2.0 * c.reading.range_m)
-                } else {
-                    1.0 / c.reading.range_m
-                };
-                if inten > best {
-                    (best, sg.strongest) = (inten, i);
-                }
-                self.light(&mut sg.peaks, c.true_bearing_rad, inten * COUNTS_PER_INV_M);
+                self.light(&mut sg.peaks, c.true_bearing_rad, intensity(me, p, c) * COUNTS_PER_INV_M);
                 i += 1;
             }
+            sg.end = i;
             if sg.peaks.iter().any(|&v| v >= self.thr) {
                 out.push(sg);
             }
         }
+    }
+
+    /// The index in `copies` (one sender's) of the copy that brings the most light to
+    /// the receivers that decoded the frame (`peaks` > 0): the frame's provenance.
+    fn dominant(&self, me: usize, p: &RabParams, copies: &[Detection], peaks: &[f64; N_RX]) -> usize {
+        let mut best = (0usize, f64::NEG_INFINITY);
+        for (k, c) in copies.iter().enumerate() {
+            let mut light = [0.0; N_RX];
+            self.light(&mut light, c.true_bearing_rad, intensity(me, p, c));
+            let sum: f64 = (0..N_RX).filter(|&i| peaks[i] > 0.0).map(|i| light[i]).sum();
+            if sum > best.1 {
+                best = (k, sum);
+            }
+        }
+        best.0
     }
 
     /// Decodes frame `air[ai]` against the frames overlapping it (module docs, 4):
@@ -556,8 +578,8 @@ mod tests {
             &RabParams::default(),
             1,
         );
-        let mut s1 = Signal { sender: 1, peaks: [0.0; N_RX], strongest: 0 };
-        let mut s2 = Signal { sender: 2, peaks: [0.0; N_RX], strongest: 0 };
+        let mut s1 = Signal { sender: 1, peaks: [0.0; N_RX], first: 0, end: 0 };
+        let mut s2 = Signal { sender: 2, peaks: [0.0; N_RX], first: 0, end: 0 };
         b.light(&mut s1.peaks, 0.0, COUNTS_PER_INV_M / 0.1);
         b.light(&mut s2.peaks, 0.2, COUNTS_PER_INV_M / 0.1);
         let signals = [s1, s2];
@@ -568,10 +590,36 @@ mod tests {
         assert!(b.decode(0, &apart, &signals, 9.2e-3).is_some());
         assert!(b.decode(1, &apart, &signals, 9.2e-3).is_some());
         // a weak sender behind: the front receivers still decode the first frame
-        let mut s3 = Signal { sender: 3, peaks: [0.0; N_RX], strongest: 0 };
+        let mut s3 = Signal { sender: 3, peaks: [0.0; N_RX], first: 0, end: 0 };
         b.light(&mut s3.peaks, std::f64::consts::PI, COUNTS_PER_INV_M / 0.5);
         let signals = [s1, s3];
         assert!(b.decode(0, &air, &signals, 9.2e-3).is_some(), "captured on the receivers facing it");
+    }
+
+    #[test]
+    fn the_dominant_copy_on_the_decoded_receivers_is_the_provenance() {
+        use crate::rab::Provenance;
+        use wallfollow_control::RabReading;
+        let b = board();
+        let p = RabParams::default();
+        let copy = |bearing: f64, range: f64, provenance| Detection {
+            reading: RabReading { bearing_rad: bearing, range_m: range, sender: 1 },
+            provenance,
+            true_bearing_rad: bearing,
+            path_m: range,
+        };
+        let wall = crate::walls::SegmentId { wall: 0, segment: 0 };
+        let copies = [copy(0.0, 0.10, Provenance::Direct), copy(-1.2, 0.20, Provenance::Wall(wall))];
+        let mut all = [0.0; N_RX];
+        for c in &copies {
+            b.light(&mut all, c.true_bearing_rad, intensity(0, &p, c) * COUNTS_PER_INV_M);
+        }
+        assert_eq!(b.dominant(0, &p, &copies, &all), 0, "all receivers: the direct copy");
+        // only the receivers at -77 and -105 deg decoded (the others collided)
+        let mut some = [0.0; N_RX];
+        some[8] = all[8];
+        some[9] = all[9];
+        assert_eq!(b.dominant(0, &p, &copies, &some), 1, "the wall-facing receivers: the mirror");
     }
 
     #[test]
