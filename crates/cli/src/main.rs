@@ -19,6 +19,7 @@ use wallfollow_experiment::report::{ReportError, bench, compare, ir_leader, perf
 use wallfollow_experiment::run::{RunError, RunOptions, run_to_dir_until};
 use wallfollow_experiment::scenario::{self, ScenarioError};
 use wallfollow_experiment::{ErrorKind, OneLine};
+use wallfollow_link::driver::{self, Connect, DriveError, DriveOptions};
 
 mod progress;
 
@@ -103,6 +104,36 @@ enum Command {
     /// Plot a metric of a sweep against a parameter (mean and interquartile range
     /// over the seeds) as SVG.
     Plot(PlotArgs),
+    /// Run a scenario's controllers on real e-puck2 robots, one link per robot
+    /// (docs/robots.md). Runs for the scenario's duration or until SIGINT/SIGTERM,
+    /// then stops the robots and exits 0; writes trajectory.csv (wheel odometry),
+    /// detections.csv (what the R&B boards reported), link.csv (per period: bytes,
+    /// round-trip time, late periods) and summary.json. The robots get zero speeds
+    /// on any error, on exit, and whenever no fresh sensor packet came for 200 ms.
+    Robot {
+        /// The scenario file (TOML).
+        scenario: PathBuf,
+        /// A robot's link: NAME=serial:///dev/rfcomm0 (Bluetooth or USB, advanced
+        /// sercom; needed for the R&B board) or NAME=tcp://HOST[:PORT] (WiFi, port
+        /// 1000 by default). One for every robot of the scenario.
+        #[arg(long = "connect", value_name = "NAME=URL", required = true)]
+        connect: Vec<String>,
+        /// Output directory (created if missing).
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Overrides, as for `run`.
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
+        /// Do not pace the periods on the clock: each starts when the last ended
+        /// (for `wallfollow fake-epuck --lockstep`, whose world advances one period
+        /// per sensor request).
+        #[arg(long)]
+        lockstep: bool,
+        /// How long to try to get a failed link back (zero speeds sent first)
+        /// before giving up with exit 1, s.
+        #[arg(long, default_value_t = 5.0, value_name = "S")]
+        reconnect_s: f64,
+    },
     /// Check a scenario (with overrides) without running it.
     Validate {
         /// The scenario file (TOML).
@@ -296,6 +327,7 @@ fn exit_code(e: &anyhow::Error) -> u8 {
             .or_else(|| cause.downcast_ref::<SweepError>().map(SweepError::kind))
             .or_else(|| cause.downcast_ref::<perf::PerfError>().map(perf::PerfError::kind))
             .or_else(|| cause.downcast_ref::<RunError>().map(RunError::kind))
+            .or_else(|| cause.downcast_ref::<DriveError>().map(DriveError::kind))
     });
     if kind == Some(ErrorKind::Input) { 2 } else { 1 }
 }
@@ -445,6 +477,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             println!("plot: {}", sweep::plot(&req)?.display());
             Ok(())
         }
+        Command::Robot { scenario, connect, out, set, lockstep, reconnect_s } => {
+            robot_command(&scenario, &connect, &out, &set, DriveOptions { lockstep, reconnect_s })
+        }
         Command::Validate { scenario, set } => {
             let set = scenario::parse_overrides(&scenario, &set)?;
             let s = scenario::load(&scenario, &set, None)?;
@@ -459,6 +494,53 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+/// A flag that every SIGINT or SIGTERM sets. Unlike `run`'s, a second signal does
+/// not end the process at once: the robots must get their zero speeds first, which
+/// takes one control period.
+fn stop_flag_on_signals() -> std::io::Result<Arc<AtomicBool>> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [SIGINT, SIGTERM] {
+        signal_hook::flag::register(signal, Arc::clone(&stop))?;
+    }
+    Ok(stop)
+}
+
+/// `wallfollow robot`: every input checked (scenario, links, R&B on WiFi) before
+/// any link is opened.
+fn robot_command(
+    scenario: &std::path::Path,
+    connect: &[String],
+    out: &std::path::Path,
+    set: &[String],
+    opts: DriveOptions,
+) -> anyhow::Result<()> {
+    let set = scenario::parse_overrides(scenario, set)?;
+    let s = scenario::load(scenario, &set, None)?;
+    let connects = connect.iter().map(|c| c.parse::<Connect>()).collect::<Result<Vec<_>, _>>()?;
+    let urls = driver::plan(&s, &connects)?;
+    if !(opts.reconnect_s.is_finite() && opts.reconnect_s >= 0.0) {
+        anyhow::bail!("--reconnect-s must be a number of seconds >= 0");
+    }
+    let stop = stop_flag_on_signals().context("cannot install the SIGINT/SIGTERM handlers")?;
+    let result = driver::drive(&s, &urls, out, opts, &stop)?;
+    let periods: u64 = result.summary.robots.values().map(|r| r.periods).max().unwrap_or(0);
+    let late: u64 = result.summary.robots.values().map(|r| r.late_periods).sum();
+    println!(
+        "{}: {} periods of {} s on {} robots ({} late); wrote {}",
+        s.name,
+        periods,
+        s.world.dt_s,
+        result.summary.robots.len(),
+        late,
+        out.join("summary.json").display()
+    );
+    if let Some(e) = result.error {
+        return Err(e.into());
+    }
+    Ok(())
 }
 
 #[derive(clap::Args, Debug)]

@@ -19,6 +19,7 @@ fn help_mentions_subcommands_and_flags() {
     let run_flags = ["SCENARIO", "--out", "--seed", "--set", "--threads", "--no-logs", "--no-plots"];
     help(&["run", "--help"], &run_flags);
     help(&["help", "run"], &run_flags);
+    help(&["robot", "--help"], &["SCENARIO", "--connect", "--out", "--lockstep", "--reconnect-s", "200 ms"]);
     help(&["validate", "--help"], &["SCENARIO", "--set"]);
     help(&["help", "validate"], &["SCENARIO", "--set"]);
     help(&["--version"], &["wallfollow"]);

@@ -11,5 +11,6 @@ mod determinism;
 mod help;
 mod outputs;
 mod overrides;
+mod robot;
 mod robust;
 mod sweep;
