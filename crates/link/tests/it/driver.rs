@@ -79,6 +79,17 @@ fn plan_refuses_missing_unknown_doubled_links_and_rab_over_wifi() {
     // the Braitenberg robot may use WiFi
     let ok = driver::plan(&s, &connects(&[("leader", "serial:///dev/x"), ("wanderer", "tcp://x")])).unwrap();
     assert_eq!(ok.len(), 2);
+    // and so may the IR wall follower
+    let set = [
+        "robots.leader.wall_follow.sensing=ir".parse().unwrap(),
+        "robots.leader.wall_follow.distance_m=0.03".parse().unwrap(),
+    ];
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/paper-fig4.toml"),
+    )
+    .unwrap();
+    let ir = scenario::parse(&text, "paper-fig4.toml", &set, None).unwrap();
+    assert_eq!(driver::plan(&ir, &connects(&[("leader", "tcp://127.0.0.1")])).unwrap().len(), 1);
 }
 
 #[test]
