@@ -202,3 +202,32 @@ fn truncated_garbage_and_delayed_replies_are_skipped_and_the_run_goes_on() {
         }
     }
 }
+
+#[test]
+fn real_time_run_keeps_the_period_over_a_serial_link() {
+    // 2 s at the paper's 32 ms over a pty, paced by the clock
+    let s = scenario(2.0);
+    let leader = Mock::sercom(Script { rab: vec![wall_return()], ..Script::default() });
+    let wanderer = Mock::sercom(Script::default());
+    let urls = driver::plan(&s, &connects(&[("leader", &leader.url), ("wanderer", &wanderer.url)])).unwrap();
+    let out = out_dir("real-time");
+    let t = Instant::now();
+    let opts = DriveOptions { lockstep: false, reconnect_s: 1.0 };
+    let r = driver::drive(&s, &urls, &out, opts, &AtomicBool::new(false)).unwrap();
+    let took = t.elapsed();
+    assert!(r.error.is_none(), "{:?}", r.error);
+    assert!(took >= Duration::from_millis(1900) && took < Duration::from_secs(4), "{took:?}");
+    for (name, rs) in &r.summary.robots {
+        assert_eq!(rs.periods, 63, "{name}");
+        eprintln!(
+            "{name}: late {} of {} periods, rtt p99 {:.2} ms",
+            rs.late_periods, rs.periods, rs.rtt_ms_p99
+        );
+        // a loaded 2-core CI machine may miss a few; the target (< 1%) is measured in docs/robots.md
+        assert!(rs.late_fraction < 0.1, "{name}: {rs:?}");
+        assert_eq!(rs.stops, 0, "{name}: {rs:?}");
+    }
+    let log = leader.log();
+    let &(_, l, r) = log.speeds.last().unwrap();
+    assert_eq!((l, r), (0, 0));
+}
