@@ -159,6 +159,7 @@ fn a_stalled_robot_is_stopped_within_200_ms_and_the_run_ends_with_a_clear_error(
     for wifi in [false, true] {
         let (m, r, took) = fault_run(FaultKind::Stall, wifi);
         let latency = stop_latency(&m);
+        eprintln!("stall, wifi {wifi}: zero speeds {latency:?} after the last good packet");
         assert!(latency < STOP_AFTER, "wifi {wifi}: stopped {latency:?} after the last good packet");
         let e = r.error.expect("a stalled link ends the run");
         let msg = e.to_string();
@@ -197,6 +198,10 @@ fn truncated_garbage_and_delayed_replies_are_skipped_and_the_run_goes_on() {
             let zero = log.speeds.iter().find(|&&(t, l, r)| t > bad_at && l == 0 && r == 0);
             if w.stops > 0 {
                 let zero = zero.expect("a stop after the bad reply").0;
+                eprintln!(
+                    "{kind:?}, wifi {wifi}: zero speeds {:?} after the last good packet",
+                    zero - bad_at
+                );
                 assert!(zero - bad_at < STOP_AFTER, "{kind:?} wifi {wifi}: {:?}", zero - bad_at);
             }
         }
