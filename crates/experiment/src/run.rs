@@ -494,7 +494,21 @@ pub fn provenance_name(p: &Provenance) -> &'static str {
 
 /// Runs a scenario in memory (no files): metrics and paths.
 pub fn simulate(s: &Scenario, threads: usize) -> Result<RunResult, RunError> {
-    run_inner(s, threads, None, true, &AtomicBool::new(false))
+    run_inner(s, threads, None, true, &AtomicBool::new(false), u64::MAX, &mut |_| ())
+}
+
+/// [`simulate`] for at most `max_steps` steps (the scenario's own count if
+/// smaller), calling `after_step` with the world after each step (before the
+/// step's metrics are taken). The loop, metrics and summary are those of
+/// [`simulate`] and [`run_to_dir`]; the result's `steps` (and its summary's) are the
+/// steps done. Used by the robustness oracle ([`crate::check`]).
+pub fn simulate_steps(
+    s: &Scenario,
+    threads: usize,
+    max_steps: u64,
+    after_step: &mut dyn FnMut(&Simulation),
+) -> Result<RunResult, RunError> {
+    run_inner(s, threads, None, true, &AtomicBool::new(false), max_steps, after_step)
 }
 
 fn run_inner(
@@ -503,6 +517,8 @@ fn run_inner(
     mut logs: Option<&mut Logs>,
     record_paths: bool,
     stop: &AtomicBool,
+    max_steps: u64,
+    after_step: &mut dyn FnMut(&Simulation),
 ) -> Result<RunResult, RunError> {
     let mut sim = build(s)?;
     sim.set_threads(threads);
@@ -510,12 +526,13 @@ fn run_inner(
     let mut metrics = Metrics::new(&s.world, &roles);
     let names: Vec<String> = s.robots.iter().map(|r| r.name.clone()).collect();
     let mut paths: Vec<Vec<[f64; 2]>> = s.world.robots.iter().map(|r| vec![[r.pose.x, r.pose.y]]).collect();
-    let steps = step_count(s);
+    let steps = step_count(s).min(max_steps);
     for step in 0..steps {
         if stop.load(Ordering::Relaxed) {
             return Err(RunError::Interrupted { step, steps });
         }
         sim.step();
+        after_step(&sim);
         check_finite(&sim, &names, step + 1, steps)?;
         metrics.observe(&sim);
         for (path, st) in paths.iter_mut().zip(sim.states()).filter(|_| record_paths) {
@@ -660,7 +677,7 @@ pub fn run_to_dir_until(
     }
     fs::create_dir_all(out).map_err(io_err(out))?;
     let mut logs = if opts.logs { Some(Logs::create(out)?) } else { None };
-    let result = run_inner(s, opts.threads, logs.as_mut(), opts.plots, stop)?;
+    let result = run_inner(s, opts.threads, logs.as_mut(), opts.plots, stop, u64::MAX, &mut |_| ())?;
     let stopped = || {
         stop.load(Ordering::Relaxed)
             .then_some(RunError::Interrupted { step: result.steps, steps: result.steps })
