@@ -4,6 +4,7 @@
 mod convoy;
 mod ir_leader;
 mod non_finite;
+mod oracle;
 mod own_arenas;
 mod paper;
 mod walls_meet;
