@@ -67,13 +67,16 @@ fn shipped_scenarios_run_within_the_budget() {
 }
 
 /// A value for a numeric field: one of the extremes, any float, any integer, or an
-/// everyday value times a power of ten.
+/// everyday value times a power of ten (often a small one, so that many inputs
+/// pass validation and run).
 fn value() -> impl Strategy<Value = String> {
     prop_oneof![
         3 => (0..EXTREMES.len()).prop_map(|i| EXTREMES[i].to_owned()),
         1 => any::<f64>().prop_map(float),
         1 => any::<i64>().prop_map(|v| v.to_string()),
         2 => (-16i32..=16, -40i32..=40).prop_map(|(m, e)| float(f64::from(m) / 8.0 * 10f64.powi(e))),
+        // near everyday sizes: mostly inside the bounds, so the run is reached
+        4 => (-4i32..=16, -4i32..=3).prop_map(|(m, e)| float(f64::from(m) / 8.0 * 10f64.powi(e))),
     ]
 }
 
@@ -86,14 +89,25 @@ fn float(v: f64) -> String {
     }
 }
 
-/// `base` with `edits` (indices into its numeric fields, values) as `#set` lines.
-fn mutated(base: &str, edits: &[(usize, String)]) -> String {
+/// `base` with `edits` (indices into its numeric fields, values) as `#set` lines;
+/// a wall point gets both values, as `[x, y]`.
+fn mutated(base: &str, edits: &[(usize, String, String)]) -> String {
     let paths = numeric_paths(base);
     let mut text = base.to_owned();
-    for (i, v) in edits {
-        text.push_str(&format!("#set {}={v}\n", paths[i % paths.len()]));
+    for (i, v, w) in edits {
+        let path = &paths[i % paths.len()];
+        if path.contains(".points.") {
+            text.push_str(&format!("#set {path}=[{v}, {w}]\n"));
+        } else {
+            text.push_str(&format!("#set {path}={v}\n"));
+        }
     }
     text
+}
+
+/// 0 to `n` edits for [`mutated`].
+fn edits(n: usize) -> impl Strategy<Value = Vec<(usize, String, String)>> {
+    prop::collection::vec((any::<usize>(), value(), value()), 0..=n)
 }
 
 /// A random room: a closed polygon round the origin (star-shaped, 3 to 8 corners,
@@ -184,17 +198,15 @@ fn oracle(text: &str) -> Result<(), String> {
     }
 }
 
-/// Scenario texts: a shipped scenario with extreme or arbitrary values on 1 to 4
+/// Scenario texts: a shipped scenario with extreme or arbitrary values on up to 4
 /// of its numeric fields.
 fn extreme_scenario() -> impl Strategy<Value = String> {
-    (0..SHIPPED.len(), prop::collection::vec((any::<usize>(), value()), 1..=4))
-        .prop_map(|(base, edits)| mutated(SHIPPED[base], &edits))
+    (0..SHIPPED.len(), edits(4)).prop_map(|(base, edits)| mutated(SHIPPED[base], &edits))
 }
 
 /// Scenario texts: a random room with robots, and 0 to 2 extreme values.
 fn arena_scenario() -> impl Strategy<Value = String> {
-    (arena(), prop::collection::vec((any::<usize>(), value()), 0..=2))
-        .prop_map(|(text, edits)| mutated(&text, &edits))
+    (arena(), edits(2)).prop_map(|(text, edits)| mutated(&text, &edits))
 }
 
 /// Scenario texts: paper-fig5 with 1 to 3 random `--set` arguments.
@@ -208,11 +220,39 @@ fn overridden_scenario() -> impl Strategy<Value = String> {
     })
 }
 
+/// The generators reach the run, not only the validator's rejections: of 200
+/// inputs of each, a share is accepted and runs (so the property tests check
+/// finite outputs, not only clean errors). Prints the shares.
+#[test]
+fn generators_reach_the_run() {
+    use proptest::strategy::ValueTree;
+    use proptest::test_runner::TestRunner;
+    let count = |strategy: BoxedStrategy<String>, name: &str, at_least: usize| {
+        let mut runner = TestRunner::deterministic();
+        let (mut ran, mut rejected, mut failed) = (0, 0, 0);
+        for _ in 0..200 {
+            let text = strategy.new_tree(&mut runner).expect("generates").current();
+            match check_input(&text, 2) {
+                Ok(Outcome::Ran { .. }) => ran += 1,
+                Ok(Outcome::Rejected(_)) => rejected += 1,
+                Ok(Outcome::Failed(_)) => failed += 1,
+                Err(v) => panic!("{v}\n{text}"),
+            }
+        }
+        println!("{name}: {ran} ran, {rejected} rejected, {failed} failed of 200");
+        assert!(ran >= at_least, "{name}: only {ran} of 200 inputs ran");
+    };
+    // measured: 59, 44 and 13 of 200 (most random overrides are malformed on purpose)
+    count(extreme_scenario().boxed(), "extreme values", 30);
+    count(arena_scenario().boxed(), "random arenas", 20);
+    count(overridden_scenario().boxed(), "random overrides", 6);
+}
+
 proptest! {
     #![proptest_config(ProptestConfig {
         failure_persistence: Some(Box::new(FileFailurePersistence::WithSource("proptest-regressions"))),
         max_shrink_iters: 256,
-        ..ProptestConfig::with_cases(96)
+        ..ProptestConfig::with_cases(256)
     })]
 
     /// The shipped scenarios with extreme or arbitrary values on random numeric fields.
