@@ -19,10 +19,10 @@ use crate::scenario::{self, Override, Scenario, ScenarioError};
 use wallfollow_sim::Simulation;
 
 /// Largest number of steps a whole run of an accepted scenario may have
-/// (`experiment.duration_s / experiment.dt_s`): 10^9 steps, i.e. a year of
-/// simulated time at the e-puck's 32 ms control period. A scenario beyond it is
+/// (`experiment.duration_s / experiment.dt_s`): the documented bound of validation,
+/// [`crate::scenario::bounds::MAX_STEPS`] (10^8 steps). A scenario beyond it is
 /// accepted but never finishes in practice, which the oracle counts as a hang.
-pub const FULL_RUN_STEP_LIMIT: u64 = 1_000_000_000;
+pub const FULL_RUN_STEP_LIMIT: u64 = crate::scenario::bounds::MAX_STEPS;
 
 /// Steps of the bounded run that the fuzz targets, the regression corpus and the
 /// property tests ask for: enough for every robot to sense, decide and move (and
@@ -35,8 +35,8 @@ pub const FUZZ_STEPS: u64 = 8;
 pub enum Outcome {
     /// Parsing, an override or validation rejected it (`wallfollow run` exits 2).
     Rejected(ScenarioError),
-    /// Accepted, but the simulator refused the world or the run failed cleanly
-    /// (`wallfollow run` exits 1).
+    /// Accepted, but the simulator refused the world (robots overlapping walls or
+    /// each other, which validation leaves to it; `wallfollow run` exits 1).
     Failed(RunError),
     /// Accepted and ran to finite numbers.
     Ran {
@@ -86,6 +86,13 @@ pub enum OracleViolation {
         dt_s: f64,
         /// [`FULL_RUN_STEP_LIMIT`].
         limit: u64,
+    },
+    /// An accepted scenario whose run failed with [`RunError::NonFinite`] (exit 1,
+    /// not 0, but validation's bounds are meant to make it unreachable from a file).
+    #[error("accepted, then the run failed: {message}")]
+    RunNonFinite {
+        /// The run's error message.
+        message: String,
     },
     /// An error message that is not one line (or is empty).
     #[error("error message is not one non-empty line: {message:?}")]
@@ -160,6 +167,9 @@ pub fn check_scenario(s: &Scenario, max_steps: u64) -> Result<Outcome, OracleVio
     }
     let result = match result {
         Ok(r) => r,
+        Err(e @ RunError::NonFinite { .. }) => {
+            return Err(OracleViolation::RunNonFinite { message: e.to_string() });
+        }
         Err(e) => {
             one_line(&e.to_string())?;
             return Ok(Outcome::Failed(e));
