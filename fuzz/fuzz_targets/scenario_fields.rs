@@ -19,6 +19,7 @@ const BASES: &[&str] = &[
     include_str!("../../scenarios/paper-fig4.toml"),
     include_str!("../../scenarios/paper-fig5.toml"),
     include_str!("../../scenarios/convoy-10.toml"),
+    include_str!("../../scenarios/ir-leader.toml"),
     include_str!("../../scenarios/arenas/acute-37.toml"),
     include_str!("../../scenarios/arenas/acute-45.toml"),
     include_str!("../../scenarios/arenas/curved-room.toml"),
