@@ -332,10 +332,12 @@ pub fn step_count(s: &Scenario) -> u64 {
     (s.duration_s / s.world.dt_s).round().max(1.0) as u64
 }
 
-/// Builds the simulation of a scenario.
+/// Builds the simulation of a scenario (with its `[media] wire`).
 pub fn build(s: &Scenario) -> Result<Simulation, SimError> {
     let controllers: Vec<BoxedController> = s.robots.iter().map(|r| r.controller.build()).collect();
-    Simulation::new(&s.world, controllers)
+    let mut sim = Simulation::new(&s.world, controllers)?;
+    sim.set_wire(s.wire);
+    Ok(sim)
 }
 
 /// Columns of trajectory.csv, one row per robot per control step: time (s), robot

@@ -51,7 +51,7 @@ use std::path::Path;
 use std::str::FromStr;
 
 use wallfollow_control::{BraitenbergParams, FollowerParams, PathParams, PursuitParams, WallFollowParams};
-use wallfollow_sim::{BoxedController, WorldSpec};
+use wallfollow_sim::{BoxedController, Wire, WorldSpec};
 
 use crate::metrics::Role;
 pub use error::{Location, Problem, ScenarioError};
@@ -72,6 +72,9 @@ pub struct Scenario {
     pub world: WorldSpec,
     /// Per robot, in the same order as `world.robots`: name, colour and controller.
     pub robots: Vec<RobotEntry>,
+    /// What lies between the world and the controllers (`[media] wire`, default
+    /// [`Wire::Ideal`]; `"epuck2"` quantises as an e-puck2's link does).
+    pub wire: Wire,
 }
 
 impl Scenario {

@@ -21,7 +21,7 @@ pub mod walls;
 
 pub use geometry::{Disc, Pose, Segment, Vec2};
 pub use rab::{Detection, Provenance};
-pub use simulation::{BoxedController, Contact, RobotState, SimError, Simulation};
+pub use simulation::{BoxedController, Contact, RobotState, SimError, Simulation, Wire};
 pub use spec::{
     BoardParams, BodyParams, IrParams, RabParams, RabReception, RangeNoise, RobotSpec, WallSpec, WorldSpec,
 };

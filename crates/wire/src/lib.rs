@@ -16,6 +16,8 @@
 //!   robot serves `0xA7` reads from.
 //! - [`units`]: wheel speeds rad/s or m/s <-> steps/s, clamped to the firmware's
 //!   limit.
+//! - [`quantise`]: the round trip each reading and command takes over the wire,
+//!   for a simulation that should see exactly what a linked controller sees.
 //!
 //! Every layout was checked against the primary sources named in each module's
 //! doc comment (firmware and client source files, with the function). Multi-byte
@@ -32,6 +34,7 @@
 extern crate alloc;
 
 pub mod actuators;
+pub mod quantise;
 pub mod rab;
 pub mod sensors;
 pub mod sercom;

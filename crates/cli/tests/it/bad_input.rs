@@ -590,3 +590,26 @@ fn bad_board_reception_keys() {
         ],
     );
 }
+
+#[test]
+fn bad_wire_model() {
+    let with = |keys: &str| format!("{BASE}\n[media]\n{keys}\n");
+    check_all(
+        "wire",
+        &[
+            case(
+                "wire-unknown-model",
+                with("wire = \"epuk2\""),
+                At::Line("wire = \"epuk2\""),
+                &["media.wire", "epuk2", "ideal", "epuck2"],
+            ),
+            case("wire-not-a-string", with("wire = 2"), At::Line("wire = 2"), &["media.wire", "string"]),
+            set_case(
+                "wire-unknown-set",
+                "media.wire=\"usb\"",
+                At::Set("media.wire=\"usb\""),
+                &["media.wire", "usb", "epuck2"],
+            ),
+        ],
+    );
+}

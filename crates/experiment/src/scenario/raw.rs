@@ -373,6 +373,7 @@ pub(crate) struct RawIr {
 #[serde(deny_unknown_fields)]
 pub(crate) struct RawMedia {
     pub(crate) rab: Option<RawRab>,
+    pub(crate) wire: Option<String>,
 }
 
 /// `[media.rab]`.

@@ -8,7 +8,7 @@ use wallfollow_control::{
 
 use crate::metrics::Role;
 use wallfollow_sim::{
-    BodyParams, IrParams, Pose, RabParams, RangeNoise, RobotSpec, Segment, Vec2, WallSpec, WorldSpec,
+    BodyParams, IrParams, Pose, RabParams, RangeNoise, RobotSpec, Segment, Vec2, WallSpec, Wire, WorldSpec,
 };
 
 use super::bounds::{self, Sign, b};
@@ -317,12 +317,19 @@ pub(crate) fn build(
     }
     check(ctx, &br_path, ir.body_reflection, b!("sensors.ir.body_reflection"))?;
 
-    // [media.rab]
+    // [media]
+    let wire = match raw.media.wire.as_deref() {
+        None => Wire::Ideal,
+        Some(s) => match one_of(ctx, &root.k("media").k("wire"), "wire model", s, &["ideal", "epuck2"])? {
+            "epuck2" => Wire::Epuck2,
+            _ => Wire::Ideal,
+        },
+    };
     let rab = rab(ctx, &root.k("media").k("rab"), &raw.media.rab.unwrap_or_default())?;
 
     let seed = seed.unwrap_or(file_seed.unsigned_abs());
     let world = WorldSpec { walls, robots: specs, dt_s, seed, ir, rab };
-    Ok(Scenario { name: raw.name, description: raw.description, duration_s, world, robots: entries })
+    Ok(Scenario { name: raw.name, description: raw.description, duration_s, world, robots: entries, wire })
 }
 
 fn body(ctx: &Context<'_>, bp: &FieldPath, raw: &RawBody) -> Result<BodyParams> {

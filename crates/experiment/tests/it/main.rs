@@ -8,3 +8,4 @@ mod oracle;
 mod own_arenas;
 mod paper;
 mod walls_meet;
+mod wire;

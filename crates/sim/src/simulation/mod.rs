@@ -12,15 +12,18 @@
 //! This file holds the world and its public face; the phases of a step are in
 //! `step.rs`, the parallel helpers in `parallel.rs`, a robot's move in `motion.rs`,
 //! contacts and clearances in `contacts.rs`, and sensing (noise streams, the
-//! per-thread buffers, the hand-over to the controller) in `sensing.rs`.
+//! per-thread buffers, the hand-over to the controller) in `sensing.rs`, and what
+//! the e-puck2 wire does to readings and commands in `wire.rs`.
 
 mod contacts;
 mod motion;
 mod parallel;
 mod sensing;
 mod step;
+mod wire;
 
 pub use contacts::{CLEARANCE_HORIZON_M, CONTACT_TOLERANCE_M, Contact};
+pub use wire::Wire;
 
 use crate::bodies::Bodies;
 use crate::geometry::{Pose, Vec2};
@@ -33,6 +36,7 @@ use parallel::PoolRef;
 use sensing::Agent;
 use step::Outcome;
 use wallfollow_control::{Controller, Decision, Mode, RobotId, WheelCommand};
+use wire::Epuck2Wire;
 
 /// A robot's controller, as the simulator holds it.
 pub type BoxedController = Box<dyn Controller + Send>;
@@ -110,6 +114,8 @@ pub struct Simulation {
     steps: u64,
     threads: usize,
     pool: PoolRef,
+    /// The e-puck2 wire's conversions, `None` for [`Wire::Ideal`].
+    wire: Option<Epuck2Wire>,
     /// Per-step buffers, kept to avoid allocating in the loop.
     moves: Vec<Move>,
     /// Per robot, what the conflict pass found (reused between steps).
@@ -260,6 +266,7 @@ impl Simulation {
             steps: 0,
             threads: 1,
             pool: None,
+            wire: None,
             moves: Vec::new(),
             conflict: Vec::new(),
             dirty: Vec::new(),
@@ -276,6 +283,17 @@ impl Simulation {
     pub fn set_threads(&mut self, threads: usize) {
         self.threads = threads.max(1);
         self.pool = parallel::pool_of(self.threads);
+    }
+
+    /// Passes every reading handed to a controller and every wheel command it gives
+    /// through `wire` ([`Wire::Ideal`] by default: the world's values as they are).
+    pub fn set_wire(&mut self, wire: Wire) {
+        self.wire = Epuck2Wire::of(wire);
+    }
+
+    /// The wire between the world and the controllers.
+    pub fn wire(&self) -> Wire {
+        if self.wire.is_some() { Wire::Epuck2 } else { Wire::Ideal }
     }
 
     /// Control period, s.

@@ -1,11 +1,13 @@
 //! Sensing and deciding: each robot's noise streams, the per-thread sensing
 //! buffers, and one robot's IR and range & bearing readings handed to its
-//! controller.
+//! controller (through the e-puck2 wire's quantisation if the world has it,
+//! `wire.rs`; its wheel command comes back the same way).
 
 use crate::bodies::Bodies;
 use crate::geometry::Pose;
 use crate::ir::{IrModel, IrScratch};
 use crate::rab::{BoardFrame, Detection, RabMedium, RabScratch};
+use crate::simulation::wire::Epuck2Wire;
 use crate::simulation::{BoxedController, RobotState};
 use crate::walls::Walls;
 use rand::SeedableRng;
@@ -75,13 +77,15 @@ pub(super) struct SenseCtx<'a> {
     pub dt: f64,
     /// Simulated time at the start of the step, s.
     pub time_s: f64,
+    /// What the e-puck2 wire does to readings and commands (`None`: nothing).
+    pub wire: Option<&'a Epuck2Wire>,
 }
 
 impl SenseCtx<'_> {
     /// Senses and decides for robot `i`; returns `(sin, cos)` of its heading.
     pub fn sense_and_decide(&self, i: usize, agent: &mut Agent, state: &mut RobotState) -> (f64, f64) {
         let pose = &self.poses[i];
-        let (ir_raw, sin_cos) = SCRATCH.with_borrow_mut(|(ir, rab)| {
+        let (mut ir_raw, sin_cos) = SCRATCH.with_borrow_mut(|(ir, rab)| {
             let raw = self.ir.sense(pose, i, self.walls, self.bodies, &mut agent.ir_rng, ir);
             if self.rab.is_board() {
                 self.rab.receive_board(
@@ -111,8 +115,15 @@ impl SenseCtx<'_> {
         });
         agent.readings.clear();
         agent.readings.extend(agent.detections.iter().map(|d| d.reading));
+        if let Some(w) = self.wire {
+            w.readings(&mut ir_raw, &mut agent.readings);
+        }
         let readings = Readings { dt_s: self.dt, ir_raw, rab: &agent.readings, self_id: i as RobotId };
         state.decision = agent.controller.step(&readings);
+        if let Some(w) = self.wire {
+            // the command as the robot applies it; the move and any re-plan use it
+            state.decision.wheels = w.wheels(state.decision.wheels);
+        }
         state.ir_raw = ir_raw;
         sin_cos
     }

@@ -9,3 +9,4 @@ mod extreme;
 mod leader;
 mod symmetry;
 mod tunnelling;
+mod wire;
