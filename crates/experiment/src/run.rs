@@ -496,7 +496,58 @@ pub fn provenance_name(p: &Provenance) -> &'static str {
 
 /// Runs a scenario in memory (no files): metrics and paths.
 pub fn simulate(s: &Scenario, threads: usize) -> Result<RunResult, RunError> {
-    run_inner(s, threads, None, true, &AtomicBool::new(false), u64::MAX, &mut |_| ())
+    run_inner(s, threads, None, true, &AtomicBool::new(false), u64::MAX, &mut |_| (), None)
+}
+
+/// A run driven from outside the simulator: some robots' controllers replaced
+/// (by ones whose wheels come from a link, say) and a pacer that decides when
+/// each step may run (real time, or once every link asked for it).
+pub struct Paced<'a> {
+    /// One controller per robot of the scenario, in its order.
+    pub controllers: Vec<BoxedController>,
+    /// Called before and after every step.
+    pub pacer: &'a mut dyn Pacer,
+}
+
+/// When the steps of a [`Paced`] run happen.
+pub trait Pacer {
+    /// Called before step `step` (0-based) with the world as it is; returns
+    /// `false` to end the run here. A run ended so is not interrupted: its outputs
+    /// are written, for the steps done.
+    fn before_step(&mut self, sim: &Simulation, step: u64) -> bool;
+    /// Called after each step.
+    fn after_step(&mut self, sim: &Simulation);
+}
+
+/// [`run_to_dir`] with the controllers and pacing of `paced`: the same files, for
+/// the steps the pacer let run (summary.json's `steps` and `duration_s` say how
+/// many).
+pub fn run_paced_to_dir(
+    s: &Scenario,
+    out: &Path,
+    opts: RunOptions,
+    paced: Paced<'_>,
+) -> Result<RunResult, RunError> {
+    fs::create_dir_all(out).map_err(io_err(out))?;
+    let mut logs = if opts.logs { Some(Logs::create(out)?) } else { None };
+    let stop = AtomicBool::new(false);
+    let result =
+        run_inner(s, opts.threads, logs.as_mut(), opts.plots, &stop, u64::MAX, &mut |_| (), Some(paced))?;
+    let mut outputs: Vec<AtomicFile> = Vec::new();
+    if let Some(l) = logs {
+        outputs.extend(l.finish()?);
+    }
+    outputs.push(whole_file(&out.join("summary.json"), result.summary.to_json().as_bytes())?);
+    if opts.plots {
+        let (svg, png) = render_trajectory_plots(s, &result)?;
+        outputs.push(whole_file(&out.join("trajectory.svg"), svg.as_bytes())?);
+        outputs.push(whole_file(&out.join("trajectory.png"), &png)?);
+    }
+    for f in outputs {
+        let path = f.path().to_path_buf();
+        f.commit().map_err(io_err(&path))?;
+    }
+    Ok(result)
 }
 
 /// [`simulate`] for at most `max_steps` steps (the scenario's own count if
@@ -510,9 +561,10 @@ pub fn simulate_steps(
     max_steps: u64,
     after_step: &mut dyn FnMut(&Simulation),
 ) -> Result<RunResult, RunError> {
-    run_inner(s, threads, None, true, &AtomicBool::new(false), max_steps, after_step)
+    run_inner(s, threads, None, true, &AtomicBool::new(false), max_steps, after_step, None)
 }
 
+#[allow(clippy::too_many_arguments)] // one private loop, each caller names its arguments
 fn run_inner(
     s: &Scenario,
     threads: usize,
@@ -521,21 +573,35 @@ fn run_inner(
     stop: &AtomicBool,
     max_steps: u64,
     after_step: &mut dyn FnMut(&Simulation),
+    paced: Option<Paced<'_>>,
 ) -> Result<RunResult, RunError> {
-    let mut sim = build(s)?;
+    let (mut sim, mut pacer) = match paced {
+        Some(p) => (Simulation::new(&s.world, p.controllers)?, Some(p.pacer)),
+        None => (build(s)?, None),
+    };
     sim.set_threads(threads);
     let roles = roles(s);
     let mut metrics = Metrics::new(&s.world, &roles);
     let names: Vec<String> = s.robots.iter().map(|r| r.name.clone()).collect();
     let mut paths: Vec<Vec<[f64; 2]>> = s.world.robots.iter().map(|r| vec![[r.pose.x, r.pose.y]]).collect();
-    let steps = step_count(s).min(max_steps);
-    for step in 0..steps {
+    let planned = step_count(s).min(max_steps);
+    let mut steps = planned;
+    for step in 0..planned {
         if stop.load(Ordering::Relaxed) {
             return Err(RunError::Interrupted { step, steps });
         }
+        if let Some(p) = pacer.as_deref_mut()
+            && !p.before_step(&sim, step)
+        {
+            steps = step;
+            break;
+        }
         sim.step();
         after_step(&sim);
-        check_finite(&sim, &names, step + 1, steps)?;
+        if let Some(p) = pacer.as_deref_mut() {
+            p.after_step(&sim);
+        }
+        check_finite(&sim, &names, step + 1, planned)?;
         metrics.observe(&sim);
         for (path, st) in paths.iter_mut().zip(sim.states()).filter(|_| record_paths) {
             let last = path[path.len() - 1];
@@ -558,7 +624,7 @@ fn run_inner(
     let summary = Summary {
         convoy: metrics.convoy(&sim),
         dt_s: s.world.dt_s,
-        duration_s: s.duration_s,
+        duration_s: if steps == planned { s.duration_s } else { steps as f64 * s.world.dt_s },
         robots,
         scenario: s.name.clone(),
         seed: s.world.seed,
@@ -679,7 +745,7 @@ pub fn run_to_dir_until(
     }
     fs::create_dir_all(out).map_err(io_err(out))?;
     let mut logs = if opts.logs { Some(Logs::create(out)?) } else { None };
-    let result = run_inner(s, opts.threads, logs.as_mut(), opts.plots, stop, u64::MAX, &mut |_| ())?;
+    let result = run_inner(s, opts.threads, logs.as_mut(), opts.plots, stop, u64::MAX, &mut |_| (), None)?;
     let stopped = || {
         stop.load(Ordering::Relaxed)
             .then_some(RunError::Interrupted { step: result.steps, steps: result.steps })
