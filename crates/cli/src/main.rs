@@ -20,6 +20,8 @@ use wallfollow_experiment::run::{RunError, RunOptions, run_to_dir_until};
 use wallfollow_experiment::scenario::{self, ScenarioError};
 use wallfollow_experiment::{ErrorKind, OneLine};
 use wallfollow_link::driver::{self, Connect, DriveError, DriveOptions};
+use wallfollow_link::fake::{FakeError, FakeOptions, run_fake};
+use wallfollow_link::transport::{LinkUrl, UrlError};
 
 mod progress;
 
@@ -133,6 +135,39 @@ enum Command {
         /// before giving up with exit 1, s.
         #[arg(long, default_value_t = 5.0, value_name = "S")]
         reconnect_s: f64,
+    },
+    /// A simulated e-puck2 behind the real wire protocols: each `--robot` is
+    /// served on a link (`tcp://HOST:PORT` behaves as the WiFi firmware, `pty` as
+    /// the Bluetooth serial port, advanced sercom v2), its wheels driven from the
+    /// link and its sensors (IR, motor steps, the R&B board's registers) from the
+    /// world; the other robots run their own controllers. Prints `NAME listening
+    /// on URL` per robot once ready, runs in real time (or, with --lockstep, one
+    /// control period per sensor request of every linked robot) until the
+    /// scenario's duration or SIGINT/SIGTERM, then writes the world's ground truth
+    /// (the files of `run`) and commands.csv (every speed command received, with
+    /// its time) into DIR, and exits 0. See crates/link/README.md.
+    FakeEpuck {
+        /// The scenario file (TOML).
+        scenario: PathBuf,
+        /// A robot to serve: `NAME=tcp://HOST:PORT` or `NAME=pty`. Repeatable.
+        #[arg(long = "robot", value_name = "NAME=URL", required = true)]
+        robots: Vec<String>,
+        /// Output directory.
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Advance the world one control period per sensor request (deterministic)
+        /// instead of in real time.
+        #[arg(long)]
+        lockstep: bool,
+        /// Seed for every noise stream, replacing `experiment.seed`.
+        #[arg(long, value_name = "N")]
+        seed: Option<u64>,
+        /// Overrides, as for `run`.
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
+        /// Skip trajectory.svg and trajectory.png.
+        #[arg(long)]
+        no_plots: bool,
     },
     /// Check a scenario (with overrides) without running it.
     Validate {
@@ -328,6 +363,7 @@ fn exit_code(e: &anyhow::Error) -> u8 {
             .or_else(|| cause.downcast_ref::<perf::PerfError>().map(perf::PerfError::kind))
             .or_else(|| cause.downcast_ref::<RunError>().map(RunError::kind))
             .or_else(|| cause.downcast_ref::<DriveError>().map(DriveError::kind))
+            .or_else(|| cause.downcast_ref::<FakeError>().map(FakeError::kind))
     });
     if kind == Some(ErrorKind::Input) { 2 } else { 1 }
 }
@@ -479,6 +515,40 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Robot { scenario, connect, out, set, lockstep, reconnect_s } => {
             robot_command(&scenario, &connect, &out, &set, DriveOptions { lockstep, reconnect_s })
+        }
+        Command::FakeEpuck { scenario, robots, out, lockstep, seed, set, no_plots } => {
+            let set = scenario::parse_overrides(&scenario, &set)?;
+            let s = scenario::load(&scenario, &set, seed)?;
+            let mut links = Vec::new();
+            for r in &robots {
+                let (name, url) = r
+                    .split_once('=')
+                    .ok_or_else(|| FakeError::BadUrl { name: r.clone(), why: "expected NAME=URL".into() })?;
+                let url: LinkUrl = url
+                    .parse()
+                    .map_err(|e: UrlError| FakeError::BadUrl { name: name.to_owned(), why: e.to_string() })?;
+                links.push((name.to_owned(), url));
+            }
+            let opts = FakeOptions { robots: links, lockstep, plots: !no_plots };
+            let stop = stop_on_signals().context("cannot install the SIGINT/SIGTERM handlers")?;
+            let report = run_fake(&s, &opts, &out, stop, |name, url| {
+                use std::io::Write;
+                println!("{name} listening on {url}");
+                let _ = std::io::stdout().flush();
+            })
+            .with_context(|| format!("fake-epuck {}", scenario.display()))?;
+            for (name, malformed, dropped) in &report.counters {
+                println!("{name}: {malformed} malformed inputs, {dropped} WiFi commands dropped");
+            }
+            println!(
+                "{}: {} steps ({} s simulated); {} commands received; wrote {}",
+                s.name,
+                report.result.steps,
+                report.result.steps as f64 * s.world.dt_s,
+                report.commands.len(),
+                out.join("summary.json").display()
+            );
+            Ok(())
         }
         Command::Validate { scenario, set } => {
             let set = scenario::parse_overrides(&scenario, &set)?;

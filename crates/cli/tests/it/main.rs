@@ -8,6 +8,7 @@ mod common;
 mod bad_input;
 mod csv_names;
 mod determinism;
+mod fake_epuck;
 mod help;
 mod outputs;
 mod overrides;

@@ -1,0 +1,447 @@
+//! A simulated e-puck2 that speaks the real wire protocols, backed by the
+//! simulator (`wallfollow fake-epuck`). See the crate README for its behaviour.
+//!
+//! One world, stepped on the calling thread by [`run_fake`]; one server thread per
+//! linked robot (`serial` for a pty, `wifi` for TCP). A linked robot's controller
+//! in the world is a [`LinkedController`]: it records what the robot sensed (IR,
+//! R&B detections into the board's [`RegisterFile`]) and returns the wheel speeds
+//! last commanded over the link. The world and the servers share [`Shared`].
+
+mod serial;
+mod wifi;
+
+use std::net::TcpListener;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+
+use wallfollow_control::{Controller, Decision, Mode, Readings, WheelCommand};
+use wallfollow_experiment::run::{Paced, Pacer, RunOptions, RunResult, run_paced_to_dir};
+use wallfollow_experiment::scenario::Scenario;
+use wallfollow_sim::{BoxedController, Simulation};
+use wallfollow_wire::units::{STEPS_PER_REV, WheelUnits};
+use wallfollow_wire::{RabMessage, RangeCalibration, RegisterFile, SensorPacket};
+
+use crate::transport::{LinkUrl, Pty};
+
+/// Battery value the simulated robot reports (raw ADC; a charged e-puck2 reads
+/// about this much).
+pub const BATTERY_RAW: u16 = 3800;
+
+/// Errors of the fake robot.
+#[derive(Debug, thiserror::Error)]
+pub enum FakeError {
+    /// A `--robot` names no robot of the scenario.
+    #[error("--robot {name}: the scenario has no robot {name:?} (robots: {known})")]
+    UnknownRobot {
+        /// The name given.
+        name: String,
+        /// The scenario's robots, comma-separated.
+        known: String,
+    },
+    /// A robot is linked twice.
+    #[error("--robot {0}: linked twice")]
+    Duplicate(String),
+    /// A `--robot` URL cannot be served.
+    #[error("--robot {name}: {why}")]
+    BadUrl {
+        /// The robot.
+        name: String,
+        /// What is wrong.
+        why: String,
+    },
+    /// Opening a link failed.
+    #[error("{name}: cannot listen on {url}: {source}")]
+    Listen {
+        /// The robot.
+        name: String,
+        /// The URL.
+        url: String,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The run failed.
+    #[error("{0}")]
+    Run(#[from] wallfollow_experiment::run::RunError),
+    /// Writing the command log failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+}
+
+impl FakeError {
+    /// Input errors (found before anything runs) or failures.
+    pub fn kind(&self) -> wallfollow_experiment::ErrorKind {
+        use wallfollow_experiment::ErrorKind;
+        match self {
+            Self::UnknownRobot { .. } | Self::Duplicate(_) | Self::BadUrl { .. } => ErrorKind::Input,
+            Self::Run(e) => e.kind(),
+            Self::Listen { .. } | Self::Io { .. } => ErrorKind::Failure,
+        }
+    }
+}
+
+/// How the fake runs.
+#[derive(Debug, Clone)]
+pub struct FakeOptions {
+    /// Robots served over links: name and URL (`tcp://HOST:PORT` or `pty`).
+    pub robots: Vec<(String, LinkUrl)>,
+    /// Advance the world one period per sensor request instead of in real time.
+    pub lockstep: bool,
+    /// Write plots too.
+    pub plots: bool,
+}
+
+/// One row of the command log: a speed command a robot received.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoggedCommand {
+    /// Wall-clock time since the fake started, s.
+    pub wall_s: f64,
+    /// Steps the world had done.
+    pub step: u64,
+    /// Robot name.
+    pub robot: String,
+    /// `sercom:set_speed`, `sercom:set_actuators`, `wifi`.
+    pub command: &'static str,
+    /// Left speed as received, steps/s (before the firmware's clamp).
+    pub left_steps_s: i16,
+    /// Right speed as received, steps/s.
+    pub right_steps_s: i16,
+}
+
+/// What one linked robot holds.
+#[derive(Debug)]
+pub(crate) struct RobotSlot {
+    pub(crate) name: String,
+    /// Index in the scenario.
+    index: usize,
+    /// Wheel speeds last commanded (after the firmware's clamp), steps/s.
+    pub(crate) cmd: [i16; 2],
+    /// IR proximity sensed in the last step.
+    ir: [u16; 8],
+    /// Motor steps, accumulated exactly (the wire carries them wrapped to i16).
+    steps: [f64; 2],
+    /// The R&B board.
+    pub(crate) rab: RegisterFile,
+    /// Lockstep: asked for this period's sensors.
+    requested: bool,
+    /// Server-side counters.
+    pub(crate) malformed: u64,
+    /// WiFi commands dropped by the backlog rule.
+    pub(crate) dropped: u64,
+}
+
+/// The state the world and the servers share.
+#[derive(Debug)]
+pub(crate) struct World {
+    pub(crate) robots: Vec<RobotSlot>,
+    /// Steps done.
+    step: u64,
+    /// The run is over.
+    pub(crate) finished: bool,
+    log: Vec<LoggedCommand>,
+}
+
+/// The world's shared state, its condition variable and the constants.
+#[derive(Debug)]
+pub(crate) struct Shared {
+    world: Mutex<World>,
+    cv: Condvar,
+    lockstep: bool,
+    dt_s: f64,
+    started: Instant,
+    pub(crate) units: WheelUnits,
+    cal: RangeCalibration,
+}
+
+/// A sensor packet of a linked robot as it is now.
+pub(crate) fn sensor_packet(slot: &RobotSlot) -> SensorPacket {
+    SensorPacket {
+        prox: slot.ir,
+        steps: steps_i16(slot.steps),
+        battery_raw: BATTERY_RAW,
+        // the selector of the WiFi / Bluetooth mode the fake imitates
+        selector: 15,
+        ..SensorPacket::default()
+    }
+}
+
+/// Step counters as the firmware sends them: rounded, wrapped to 16 bits.
+pub(crate) fn steps_i16(steps: [f64; 2]) -> [i16; 2] {
+    steps.map(|s| (s.round() as i64) as i16)
+}
+
+impl Shared {
+    pub(crate) fn lock(&self) -> MutexGuard<'_, World> {
+        // a server thread that panicked holding the lock leaves the data usable
+        self.world.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// A sensor request of robot `slot`: in lockstep, marks it and waits until the
+    /// world has advanced one period (or the run is over). Returns the lock.
+    pub(crate) fn sensor_request(&self, slot: usize) -> MutexGuard<'_, World> {
+        let mut w = self.lock();
+        if self.lockstep && !w.finished {
+            let at = w.step;
+            w.robots[slot].requested = true;
+            self.cv.notify_all();
+            while w.step == at && !w.finished {
+                w = self.cv.wait_timeout(w, Duration::from_millis(50)).unwrap_or_else(|p| p.into_inner()).0;
+            }
+        }
+        w
+    }
+
+    /// Records a speed command of robot `slot` and applies it (clamped as the
+    /// firmware's `motor_set_speed` clamps).
+    pub(crate) fn command(&self, w: &mut World, slot: usize, command: &'static str, left: i16, right: i16) {
+        let lim = self.units.limit_steps_s;
+        w.robots[slot].cmd = [left.clamp(-lim, lim), right.clamp(-lim, lim)];
+        let row = LoggedCommand {
+            wall_s: self.started.elapsed().as_secs_f64(),
+            step: w.step,
+            robot: w.robots[slot].name.clone(),
+            command,
+            left_steps_s: left,
+            right_steps_s: right,
+        };
+        w.log.push(row);
+    }
+
+    /// Sets a robot's step counters (sercom `0xB0`, or `0xF7` with the steps flag).
+    pub(crate) fn set_steps(&self, w: &mut World, slot: usize, left: i16, right: i16) {
+        w.robots[slot].steps = [f64::from(left), f64::from(right)];
+    }
+}
+
+/// The controller of a linked robot inside the world: records what it sensed and
+/// drives at the speeds last commanded over its link.
+pub struct LinkedController {
+    shared: Arc<Shared>,
+    slot: usize,
+}
+
+impl Controller for LinkedController {
+    fn step(&mut self, readings: &Readings<'_>) -> Decision {
+        let mut w = self.shared.lock();
+        let r = &mut w.robots[self.slot];
+        r.ir = readings.ir_raw;
+        for d in readings.rab {
+            let data = u16::try_from(d.sender).unwrap_or(u16::MAX);
+            r.rab.push(RabMessage::from_detection(data, d.range_m, d.bearing_rad, &self.shared.cal));
+        }
+        let [l, rr] = r.cmd;
+        Decision {
+            wheels: WheelCommand {
+                left_rad_s: self.shared.units.steps_s_to_rad_s(l),
+                right_rad_s: self.shared.units.steps_s_to_rad_s(rr),
+            },
+            mode: Mode::Custom("link"),
+            steered_to: None,
+        }
+    }
+}
+
+/// Paces the world: real time, or one step once every linked robot asked.
+struct FakePacer {
+    shared: Arc<Shared>,
+    stop: Arc<AtomicBool>,
+}
+
+impl Pacer for FakePacer {
+    fn before_step(&mut self, _sim: &Simulation, step: u64) -> bool {
+        if self.shared.lockstep {
+            let mut w = self.shared.lock();
+            while !w.robots.iter().all(|r| r.requested) {
+                if self.stop.load(Ordering::Relaxed) {
+                    return false;
+                }
+                w = self
+                    .shared
+                    .cv
+                    .wait_timeout(w, Duration::from_millis(50))
+                    .unwrap_or_else(|p| p.into_inner())
+                    .0;
+            }
+        } else {
+            let due = self.shared.started + Duration::from_secs_f64(step as f64 * self.shared.dt_s);
+            loop {
+                if self.stop.load(Ordering::Relaxed) {
+                    return false;
+                }
+                let now = Instant::now();
+                if now >= due {
+                    break;
+                }
+                std::thread::sleep((due - now).min(Duration::from_millis(20)));
+            }
+        }
+        !self.stop.load(Ordering::Relaxed)
+    }
+
+    fn after_step(&mut self, sim: &Simulation) {
+        let per_rad = STEPS_PER_REV / (2.0 * std::f64::consts::PI);
+        let dt = sim.dt_s();
+        let mut w = self.shared.lock();
+        for r in &mut w.robots {
+            let wheels = sim.states()[r.index].wheels;
+            r.steps[0] += wheels.left_rad_s * dt * per_rad;
+            r.steps[1] += wheels.right_rad_s * dt * per_rad;
+            r.requested = false;
+        }
+        w.step += 1;
+        self.shared.cv.notify_all();
+    }
+}
+
+/// What a finished fake run produced.
+#[derive(Debug)]
+pub struct FakeReport {
+    /// The run's result (as `run`'s).
+    pub result: RunResult,
+    /// Every speed command received.
+    pub commands: Vec<LoggedCommand>,
+    /// Per linked robot: name, malformed inputs, WiFi commands dropped.
+    pub counters: Vec<(String, u64, u64)>,
+}
+
+/// Columns of commands.csv.
+pub const COMMANDS_COLUMNS: [&str; 7] =
+    ["wall_s", "step", "sim_t_s", "robot", "command", "left_steps_s", "right_steps_s"];
+
+/// A listening link, before the world starts.
+enum Listener {
+    Pty(Pty),
+    Tcp(TcpListener),
+}
+
+/// Runs the fake: opens every link, calls `ready(name, url)` once per robot when
+/// all are listening, steps the world until its duration or until `stop` is set,
+/// then writes the run's files and `commands.csv` into `out`.
+pub fn run_fake(
+    s: &Scenario,
+    opts: &FakeOptions,
+    out: &Path,
+    stop: Arc<AtomicBool>,
+    mut ready: impl FnMut(&str, &str),
+) -> Result<FakeReport, FakeError> {
+    let mut slots = Vec::new();
+    let mut listeners = Vec::new();
+    for (name, url) in &opts.robots {
+        let Some(index) = s.robot_index(name) else {
+            let known = s.robots.iter().map(|r| r.name.as_str()).collect::<Vec<_>>().join(", ");
+            return Err(FakeError::UnknownRobot { name: name.clone(), known });
+        };
+        if slots.iter().any(|r: &RobotSlot| r.index == index) {
+            return Err(FakeError::Duplicate(name.clone()));
+        }
+        let listen_err = |source| FakeError::Listen { name: name.clone(), url: url.to_string(), source };
+        let listener = match url {
+            LinkUrl::Pty => Listener::Pty(Pty::open().map_err(listen_err)?),
+            LinkUrl::Tcp { host, port } => {
+                Listener::Tcp(TcpListener::bind((host.as_str(), *port)).map_err(listen_err)?)
+            }
+            LinkUrl::Serial(_) => {
+                return Err(FakeError::BadUrl {
+                    name: name.clone(),
+                    why: "a simulated robot serves tcp://HOST:PORT or pty, not an existing serial device"
+                        .into(),
+                });
+            }
+        };
+        slots.push(RobotSlot {
+            name: name.clone(),
+            index,
+            cmd: [0, 0],
+            ir: [0; 8],
+            steps: [0.0; 2],
+            rab: RegisterFile::new(),
+            requested: false,
+            malformed: 0,
+            dropped: 0,
+        });
+        listeners.push(listener);
+    }
+    let shared = Arc::new(Shared {
+        world: Mutex::new(World { robots: slots, step: 0, finished: false, log: Vec::new() }),
+        cv: Condvar::new(),
+        lockstep: opts.lockstep,
+        dt_s: s.world.dt_s,
+        started: Instant::now(),
+        units: WheelUnits::default(),
+        cal: RangeCalibration::default(),
+    });
+    let mut controllers: Vec<Option<BoxedController>> =
+        s.robots.iter().map(|r| Some(r.controller.build())).collect();
+    {
+        let w = shared.lock();
+        for (slot, r) in w.robots.iter().enumerate() {
+            controllers[r.index] = Some(Box::new(LinkedController { shared: Arc::clone(&shared), slot }));
+        }
+    }
+    let controllers: Vec<BoxedController> = controllers.into_iter().flatten().collect();
+    for (slot, l) in listeners.into_iter().enumerate() {
+        let name = opts.robots[slot].0.clone();
+        let sh = Arc::clone(&shared);
+        match l {
+            Listener::Pty(pty) => {
+                ready(&name, &pty.url().to_string());
+                std::thread::Builder::new()
+                    .name(format!("fake-serial-{name}"))
+                    .spawn(move || serial::serve(sh, slot, pty))
+                    .map_err(|source| FakeError::Io { path: PathBuf::from("thread"), source })?;
+            }
+            Listener::Tcp(tcp) => {
+                let url = match tcp.local_addr() {
+                    Ok(a) => format!("tcp://{a}"),
+                    Err(_) => opts.robots[slot].1.to_string(),
+                };
+                ready(&name, &url);
+                std::thread::Builder::new()
+                    .name(format!("fake-wifi-{name}"))
+                    .spawn(move || wifi::serve(sh, slot, tcp))
+                    .map_err(|source| FakeError::Io { path: PathBuf::from("thread"), source })?;
+            }
+        }
+    }
+    let mut pacer = FakePacer { shared: Arc::clone(&shared), stop };
+    let run_opts = RunOptions { threads: 1, logs: true, plots: opts.plots, ..RunOptions::default() };
+    let result = run_paced_to_dir(s, out, run_opts, Paced { controllers, pacer: &mut pacer });
+    let (commands, counters) = {
+        let mut w = shared.lock();
+        w.finished = true;
+        shared.cv.notify_all();
+        let counters = w.robots.iter().map(|r| (r.name.clone(), r.malformed, r.dropped)).collect();
+        (std::mem::take(&mut w.log), counters)
+    };
+    let result = result?;
+    write_commands(&out.join("commands.csv"), &commands, s.world.dt_s)?;
+    Ok(FakeReport { result, commands, counters })
+}
+
+fn write_commands(path: &Path, rows: &[LoggedCommand], dt_s: f64) -> Result<(), FakeError> {
+    let io = |source| FakeError::Io { path: path.to_path_buf(), source };
+    let file = wallfollow_fsio::AtomicFile::create(path).map_err(io)?;
+    let mut w = csv::WriterBuilder::new().terminator(csv::Terminator::Any(b'\n')).from_writer(file);
+    let csv_io = |e: csv::Error| FakeError::Io { path: path.to_path_buf(), source: e.into() };
+    w.write_record(COMMANDS_COLUMNS).map_err(csv_io)?;
+    for r in rows {
+        w.write_record([
+            format!("{:.6}", r.wall_s),
+            r.step.to_string(),
+            format!("{:.3}", r.step as f64 * dt_s),
+            r.robot.clone(),
+            r.command.to_owned(),
+            r.left_steps_s.to_string(),
+            r.right_steps_s.to_string(),
+        ])
+        .map_err(csv_io)?;
+    }
+    let f = w.into_inner().map_err(|e| io(e.into_error()))?;
+    f.commit().map_err(io)
+}
