@@ -42,6 +42,7 @@
 //! (and submits) a Slurm job array, [`plot()`] draws a metric against a parameter.
 #![forbid(unsafe_code)]
 
+pub mod board;
 mod exec;
 pub mod journal;
 mod lock;

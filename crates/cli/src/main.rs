@@ -260,6 +260,17 @@ enum Report {
         #[arg(long, default_value = "docs", value_name = "DIR")]
         docs: PathBuf,
     },
+    /// The board reception model measured (docs/model.md, "The board model,
+    /// measured"): runs the grid of SPEC (lobe exponent x emission period x
+    /// reflections, its seeds) in parallel and writes DOCS/board-model.md.
+    Board {
+        /// The sweep spec whose grid is run.
+        #[arg(long, default_value = "sweeps/board-lobe-period.toml", value_name = "FILE")]
+        spec: PathBuf,
+        /// Docs directory to write into.
+        #[arg(long, default_value = "docs", value_name = "DIR")]
+        docs: PathBuf,
+    },
     /// Performance (issue #4): the swarm benchmark from 1 to 100,000 robots, threads,
     /// range & bearing at scale and the paper scenario; writes DOCS/performance.md.
     /// Each figure is the median of whole-process runs of `wallfollow bench swarm`.
@@ -465,6 +476,15 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let command = format!("wallfollow report ir-leader --seeds {}", seed_list.join(","));
             ir_leader::write_ir_leader_report(&study, &docs, &command)?;
             println!("wrote {}", docs.join("ir-leader.md").display());
+            Ok(())
+        }
+        Command::Report { which: Report::Board { spec, docs } } => {
+            let sweep = wallfollow_campaign::Spec::load(&spec)?;
+            let study = wallfollow_campaign::board::run_board_study(&sweep)?;
+            let name = spec.display().to_string();
+            let command = format!("wallfollow report board --spec {name}");
+            wallfollow_campaign::board::write_board_report(&study, &docs, &name, &command)?;
+            println!("wrote {}", docs.join("board-model.md").display());
             Ok(())
         }
         Command::Report { which: Report::Performance { runs, scenarios, docs } } => {

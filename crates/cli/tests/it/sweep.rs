@@ -279,3 +279,16 @@ fn keep_runs_writes_each_runs_outputs() {
     assert_success(&sweep(&spec, &plain, &[]), "sweep");
     assert_eq!(read_string(&out.join("results.csv")), read_string(&plain.join("results.csv")));
 }
+
+#[test]
+fn report_board_refuses_a_spec_without_its_grid() {
+    let tmp = TempDir::new("report-board-bad");
+    let spec = tmp.write("spec.toml", &spec_text(GRID));
+    let docs = tmp.join("docs");
+    let args =
+        ["report", "board", "--spec", &spec.display().to_string(), "--docs", &docs.display().to_string()];
+    let o = wallfollow(args);
+    assert_bad(&o, &docs, &["spec.toml", "media.rab.board_lobe_exponent", "report board"]);
+    let o = wallfollow(["report", "board", "--spec", &tmp.join("absent.toml").display().to_string()]);
+    assert_bad(&o, &docs, &["absent.toml", "cannot read the sweep spec"]);
+}
