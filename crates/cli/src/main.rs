@@ -116,7 +116,7 @@ enum Command {
         /// The scenario file (TOML).
         scenario: PathBuf,
         /// A robot's link: NAME=serial:///dev/rfcomm0 (Bluetooth or USB, advanced
-        /// sercom; needed for the R&B board) or NAME=tcp://HOST[:PORT] (WiFi, port
+        /// sercom; needed for the R&B board) or NAME=tcp://HOST or NAME=tcp://HOST:PORT (WiFi, port
         /// 1000 by default). One for every robot of the scenario.
         #[arg(long = "connect", value_name = "NAME=URL", required = true)]
         connect: Vec<String>,

@@ -5,7 +5,7 @@
 //! linked robot (`serial` for a pty, `wifi` for TCP). A linked robot's controller
 //! in the world is a [`LinkedController`]: it records what the robot sensed (IR,
 //! R&B detections into the board's [`RegisterFile`]) and returns the wheel speeds
-//! last commanded over the link. The world and the servers share [`Shared`].
+//! last commanded over the link. The world and the servers share `Shared`.
 
 mod serial;
 mod wifi;
