@@ -358,46 +358,14 @@ pub fn write_paper_report_with(
     }
     let _ =
         writeln!(md, "\n## Fig. 4: one robot following the walls\n\n![paper-fig4](figures/paper-fig4.png)\n");
-    let _ = writeln!(md, "| leader | mean ± sd |\n|---|---|");
-    for (key, qualifier) in [
-        ("laps", " in 120 s"),
-        ("contacts", ""),
-        ("straight_wall_distance_error_rms_m", ""),
-        ("wall_distance_error_rms_m", ", all"),
-        ("wall_distance_error_max_m", ", all"),
-        ("min_clearance_m", ""),
-    ] {
-        let v = values(&study.fig4, "leader", key);
-        let scale = metrics::metric(key).scale;
-        let _ = writeln!(md, "| {} | {} |", row_label(key, qualifier), cell(&v, key, scale));
-    }
+    // The ideal model's table has no zigzag row (the follower's table reports it).
+    leader_table(&mut md, study, LEADER_ROWS.into_iter().filter(|&(key, _)| key != "zigzag_rms_m"));
     let _ = writeln!(
         md,
         "\n## Fig. 5: leader and follower\n\n![paper-fig5](figures/paper-fig5.png)\n\nLeader red, follower green \
          (reflections on, farther filter, seed {seed}).\n"
     );
-    let _ = write!(md, "| follower |");
-    for v in Variant::ALL {
-        let _ = write!(md, " {} |", v.label());
-    }
-    let _ = writeln!(md, "\n|---|---|---|---|");
-    for key in FOLLOWER_ROWS {
-        let scale = metrics::metric(key).scale;
-        let _ = write!(md, "| {} |", row_label(key, ""));
-        for v in Variant::ALL {
-            let _ = write!(md, " {} |", cell(&values(study.v(v), "follower", key), key, scale));
-        }
-        let _ = writeln!(md);
-    }
-    let _ = write!(md, "| leader: straight wall distance error RMS (mm) |");
-    for v in Variant::ALL {
-        let _ = write!(
-            md,
-            " {} |",
-            cell(&values(study.v(v), "leader", "straight_wall_distance_error_rms_m"), "x", 1e3)
-        );
-    }
-    let _ = writeln!(md);
+    fig5_table(&mut md, study, FOLLOWER_ROWS.iter().copied(), &[STRAIGHT_ROW]);
     if let Some(b) = board {
         write_tables(&mut md, b, " (board model)");
     }
@@ -406,28 +374,58 @@ pub fn write_paper_report_with(
     Ok(findings)
 }
 
+/// The Fig. 4 leader table's rows: (metric key, label qualifier).
+const LEADER_ROWS: [(&str, &str); 7] = [
+    ("laps", " in 120 s"),
+    ("contacts", ""),
+    ("straight_wall_distance_error_rms_m", ""),
+    ("wall_distance_error_rms_m", ", all"),
+    ("wall_distance_error_max_m", ", all"),
+    ("zigzag_rms_m", ""),
+    ("min_clearance_m", ""),
+];
+
+/// The Fig. 5 table's leader row both models report: (metric key, label).
+const STRAIGHT_ROW: (&str, &str) =
+    ("straight_wall_distance_error_rms_m", "leader: straight wall distance error RMS (mm)");
+
 /// The leader's and the follower's tables of `study`, headed with `which`.
 fn write_tables(md: &mut String, study: &PaperStudy, which: &str) {
-    let _ = writeln!(md, "\n## Fig. 4{which}\n\n| leader | mean ± sd |\n|---|---|");
-    for (key, qualifier) in [
-        ("laps", " in 120 s"),
-        ("contacts", ""),
-        ("straight_wall_distance_error_rms_m", ""),
-        ("wall_distance_error_rms_m", ", all"),
-        ("wall_distance_error_max_m", ", all"),
-        ("zigzag_rms_m", ""),
-        ("min_clearance_m", ""),
-    ] {
+    let _ = writeln!(md, "\n## Fig. 4{which}\n");
+    leader_table(md, study, LEADER_ROWS);
+    let _ = write!(md, "\n## Fig. 5{which}\n\n");
+    fig5_table(
+        md,
+        study,
+        FOLLOWER_ROWS.iter().copied().chain(["target_lost_fraction"]),
+        &[STRAIGHT_ROW, ("contacts", "leader: contacts, largest")],
+    );
+}
+
+/// The Fig. 4 table: the leader's `rows` (metric key, label qualifier), mean ± sd.
+fn leader_table<'a>(md: &mut String, study: &PaperStudy, rows: impl IntoIterator<Item = (&'a str, &'a str)>) {
+    let _ = writeln!(md, "| leader | mean ± sd |\n|---|---|");
+    for (key, qualifier) in rows {
         let v = values(&study.fig4, "leader", key);
         let scale = metrics::metric(key).scale;
         let _ = writeln!(md, "| {} | {} |", row_label(key, qualifier), cell(&v, key, scale));
     }
-    let _ = write!(md, "\n## Fig. 5{which}\n\n| follower |");
+}
+
+/// The Fig. 5 table, one column per variant: the follower's metrics `follower`,
+/// then the leader's `leader` rows (metric key, label).
+fn fig5_table<'a>(
+    md: &mut String,
+    study: &PaperStudy,
+    follower: impl Iterator<Item = &'a str>,
+    leader: &[(&str, &str)],
+) {
+    let _ = write!(md, "| follower |");
     for v in Variant::ALL {
         let _ = write!(md, " {} |", v.label());
     }
     let _ = writeln!(md, "\n|---|---|---|---|");
-    for key in FOLLOWER_ROWS.iter().copied().chain(["target_lost_fraction"]) {
+    for key in follower {
         let scale = metrics::metric(key).scale;
         let _ = write!(md, "| {} |", row_label(key, ""));
         for v in Variant::ALL {
@@ -435,10 +433,7 @@ fn write_tables(md: &mut String, study: &PaperStudy, which: &str) {
         }
         let _ = writeln!(md);
     }
-    for (key, label) in [
-        ("straight_wall_distance_error_rms_m", "leader: straight wall distance error RMS (mm)"),
-        ("contacts", "leader: contacts, largest"),
-    ] {
+    for &(key, label) in leader {
         let _ = write!(md, "| {label} |");
         for v in Variant::ALL {
             let vals = values(study.v(v), "leader", key);
