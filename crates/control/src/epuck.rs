@@ -69,6 +69,19 @@ pub const IR_POSITIONS_M: [[f64; 2]; IR_COUNT] = [
 /// and the IR wall estimate ([`crate::ir_wall`]) both use these.
 pub const IR_RAY_OFFSETS_RAD: [f64; 3] = [(-15f64).to_radians(), 0.0, 15f64.to_radians()];
 
+/// Time between two updates of the IR proximity readings when the e-puck2 works
+/// with the range & bearing extension, s: its firmware's `SLOW_UPDATE` mode,
+/// "Proximity sensors updated at 20 Hz" and "only used when working with the range
+/// and bearing extension" (e-puck2 main-processor firmware, `src/sensors/proximity.h`;
+/// `proximity.c`: a 160 Hz PWM, one pair of sensors per cycle, ambient then
+/// reflected, 8 cycles per update, all 8 values published together). The default
+/// `FAST_UPDATE` is 100 Hz (800 Hz PWM). Advanced sercom's 0xF0 command switches
+/// between them (`Asercom2.c`).
+pub const IR_SLOW_UPDATE_PERIOD_S: f64 = 8.0 / 160.0;
+
+/// The `FAST_UPDATE` period of the same firmware, s (800 Hz PWM, 8 cycles: 100 Hz).
+pub const IR_FAST_UPDATE_PERIOD_S: f64 = 8.0 / 800.0;
+
 /// One point of an IR sensor's response curve (Webots `E-puckDistanceSensor.proto`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IrResponsePoint {

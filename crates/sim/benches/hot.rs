@@ -31,6 +31,7 @@ fn grid_world(k: usize, rab: bool) -> WorldSpec {
                 pose: Pose::new(((i % k) + 1) as f64 * 0.25, ((i / k) + 1) as f64 * 0.25, i as f64 * 2.4),
                 body: BodyParams::default(),
                 motor_gain: [1.0, 1.0],
+                latency_s: 0.0,
             })
             .collect(),
         dt_s: 0.1,

@@ -16,6 +16,7 @@ fn main() {
             pose: Pose::new(0.30, 0.085, 0.0),
             body: BodyParams::default(),
             motor_gain: [1.0, 1.0],
+            latency_s: 0.0,
         }],
         dt_s: 0.032,
         seed: 7,

@@ -57,6 +57,12 @@ impl IrModel {
         model
     }
 
+    /// Time between two updates of the readings, s (0 = every control period;
+    /// [`IrParams::sample_period_s`]).
+    pub fn sample_period_s(&self) -> f64 {
+        self.params.sample_period_s
+    }
+
     /// Farthest distance the table distinguishes, m (Webots: 0.07).
     pub fn max_range_m(&self) -> f64 {
         self.max_range_m

@@ -10,6 +10,7 @@
 pub mod bodies;
 pub mod geometry;
 pub mod grid;
+mod hash;
 pub mod ir;
 pub mod kinematics;
 pub mod math;
@@ -21,7 +22,9 @@ pub mod walls;
 
 pub use geometry::{Disc, Pose, Segment, Vec2};
 pub use rab::{Detection, Provenance};
-pub use simulation::{BoxedController, Contact, RobotState, SimError, Simulation, Wire};
+pub use simulation::{
+    BoxedController, Contact, MAX_LATENCY_STEPS, RobotState, SimError, Simulation, Wire, latency_steps,
+};
 pub use spec::{
     BoardParams, BodyParams, IrParams, RabParams, RabReception, RangeNoise, RobotSpec, WallSpec, WorldSpec,
 };

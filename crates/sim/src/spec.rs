@@ -51,6 +51,13 @@ pub struct RobotSpec {
     /// Motor efficiency (left, right): the wheel turns at `gain * command` after the
     /// speed limit, so two robots given the same command drift apart (paper section 3).
     pub motor_gain: [f64; 2],
+    /// Sensing-to-actuation latency, s: the wheel command decided from the readings
+    /// of step `n` drives the wheels from step `n + round(latency_s / dt_s)` on
+    /// (quantised to whole steps of the world; the robot stands still until its first
+    /// command arrives). 0 (the default) applies each command in the step it is
+    /// decided in. No published figure for the e-puck2 (docs/model.md, "Timing of
+    /// the robot's loop").
+    pub latency_s: f64,
 }
 
 /// The 8 IR proximity sensors (one model for all robots).
@@ -77,6 +84,15 @@ pub struct IrParams {
     /// an assumption: the e-puck's transparent shell and green boards are not a white
     /// wall.
     pub body_reflection: f64,
+    /// Time between two updates of the readings, s; 0 (the default) = every control
+    /// period. In between, a controller reads the last update (held), as the e-puck2
+    /// firmware's `get_prox` returns the last published measurement. The e-puck2
+    /// samples at 100 Hz, or at 20 Hz (`SLOW_UPDATE`, 0.05 s) when working with the
+    /// range & bearing extension (e-puck2 main-processor firmware,
+    /// `src/sensors/proximity.h` and `proximity.c`: a 160 Hz PWM, 8 cycles per
+    /// update). Each robot's updates fall at its own phase (a hash of the seed and the
+    /// robot).
+    pub sample_period_s: f64,
 }
 
 impl Default for IrParams {
@@ -90,6 +106,7 @@ impl Default for IrParams {
             // Enki's three rays over +-15 degrees (epuck.md)
             ray_offsets_rad: epuck::IR_RAY_OFFSETS_RAD.to_vec(),
             body_reflection: 0.5,
+            sample_period_s: 0.0,
         }
     }
 }

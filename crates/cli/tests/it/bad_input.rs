@@ -592,6 +592,71 @@ fn bad_board_reception_keys() {
 }
 
 #[test]
+fn bad_latency_and_ir_sampling() {
+    let leader = |keys: &str| {
+        edit("controller = \"wall_follow\"\n", &format!("controller = \"wall_follow\"\n{keys}\n"))
+    };
+    let ir = |keys: &str| format!("{BASE}\n[sensors.ir]\n{keys}\n");
+    check_all(
+        "timing",
+        &[
+            case(
+                "latency-negative",
+                leader("latency_s = -0.1"),
+                At::Line("latency_s"),
+                &["robots.leader.latency_s", ">= 0", "-0.1"],
+            ),
+            case(
+                "latency-too-long",
+                leader("latency_s = 2.0"),
+                At::Line("latency_s"),
+                &["robots.leader.latency_s", "at most 1 s", "2"],
+            ),
+            case(
+                "latency-under-half-a-step",
+                leader("latency_s = 0.01"),
+                At::Line("latency_s"),
+                &["robots.leader.latency_s", "half a step", "0.016", "0.01"],
+            ),
+            case(
+                "latency-too-many-steps",
+                edit("seed = 3\n", "seed = 3\ndt_s = 0.0005\n").replacen(
+                    "controller = \"wall_follow\"\n",
+                    "controller = \"wall_follow\"\nlatency_s = 0.9\n",
+                    1,
+                ),
+                At::Line("latency_s"),
+                &["robots.leader.latency_s", "1800 steps", "1000"],
+            ),
+            case(
+                "latency-not-a-number",
+                leader("latency_s = \"fast\""),
+                At::Line("latency_s"),
+                &["robots.leader.latency_s"],
+            ),
+            set_case(
+                "latency-set",
+                "robots.follower.latency_s=-1",
+                At::Set("robots.follower.latency_s=-1"),
+                &["robots.follower.latency_s", "-1"],
+            ),
+            case(
+                "ir-period-negative",
+                ir("sample_period_s = -0.05"),
+                At::Line("sample_period_s"),
+                &["sensors.ir.sample_period_s", ">= 0", "-0.05"],
+            ),
+            case(
+                "ir-period-too-long",
+                ir("sample_period_s = 20.0"),
+                At::Line("sample_period_s"),
+                &["sensors.ir.sample_period_s", "at most 10 s", "20"],
+            ),
+        ],
+    );
+}
+
+#[test]
 fn bad_wire_model() {
     let with = |keys: &str| format!("{BASE}\n[media]\n{keys}\n");
     check_all(

@@ -72,6 +72,7 @@ pub fn world_with(n: usize, rab: bool, seed: u64, reception: RabReception) -> Wo
                 pose,
                 body: BodyParams::default(),
                 motor_gain: [1.0, 1.0],
+                latency_s: 0.0,
             })
             .collect(),
         dt_s: DT_S,

@@ -77,6 +77,7 @@ pub(crate) struct RawRobot {
     pub(crate) motor_gain: Option<Exact<2>>,
     pub(crate) color: Option<String>,
     pub(crate) body: Option<RawBody>,
+    pub(crate) latency_s: Option<f64>,
     /// `(kind, table)` for each controller table present, in file order.
     pub(crate) tables: Vec<(String, toml::Value)>,
 }
@@ -90,7 +91,8 @@ impl RawRobot {
 
 /// A robot's own fields, in the order the unknown-field message lists them
 /// (the registered controller tables follow).
-pub(crate) const ROBOT_FIELDS: [&str; 6] = ["name", "pose", "controller", "motor_gain", "color", "body"];
+pub(crate) const ROBOT_FIELDS: [&str; 7] =
+    ["name", "pose", "controller", "motor_gain", "color", "body", "latency_s"];
 
 thread_local! {
     /// The controller kinds' names while a scenario is deserialised ([`with_kinds`]).
@@ -152,8 +154,8 @@ impl<'de> serde::de::Visitor<'de> for RobotVisitor {
     }
     fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<RawRobot, A::Error> {
         use serde::de::Error as _;
-        let (mut name, mut pose, mut controller, mut motor_gain, mut color, mut body) =
-            (None, None, None, None, None, None);
+        let (mut name, mut pose, mut controller, mut motor_gain, mut color, mut body, mut latency_s) =
+            (None, None, None, None, None, None, None);
         let mut tables = Vec::new();
         while let Some(key) = map.next_key_seed(RobotKeySeed)? {
             match key {
@@ -162,7 +164,8 @@ impl<'de> serde::de::Visitor<'de> for RobotVisitor {
                 RobotKey::Field(2) => controller = Some(map.next_value()?),
                 RobotKey::Field(3) => motor_gain = map.next_value()?,
                 RobotKey::Field(4) => color = map.next_value()?,
-                RobotKey::Field(_) => body = map.next_value()?,
+                RobotKey::Field(5) => body = map.next_value()?,
+                RobotKey::Field(_) => latency_s = map.next_value()?,
                 RobotKey::Kind(kind) => tables.push((kind, map.next_value()?)),
             }
         }
@@ -173,6 +176,7 @@ impl<'de> serde::de::Visitor<'de> for RobotVisitor {
             motor_gain,
             color,
             body,
+            latency_s,
             tables,
         })
     }
@@ -366,6 +370,7 @@ pub(crate) struct RawSensors {
 pub(crate) struct RawIr {
     pub(crate) noise_scale: Option<f64>,
     pub(crate) body_reflection: Option<f64>,
+    pub(crate) sample_period_s: Option<f64>,
 }
 
 /// `[media]`.

@@ -283,7 +283,7 @@ impl Registry {
     ///
     /// # Panics
     /// If the name is empty, already registered, or one of a robot's own fields
-    /// (`name`, `pose`, `controller`, `motor_gain`, `color`, `body`): a
+    /// (`name`, `pose`, `controller`, `motor_gain`, `color`, `body`, `latency_s`): a
     /// programming error, not an input error.
     #[must_use]
     pub fn with(mut self, kind: impl ControllerKind) -> Self {

@@ -1274,6 +1274,29 @@ fn the_board_reception_model_and_its_keys() {
     assert_eq!(ok(BASE, &["media.rab.reception=\"ideal\""]).world.rab.reception, RabReception::Ideal);
 }
 
+/// `sensors.ir.sample_period_s`: every control period with the ideal model, the
+/// e-puck2's 20 Hz with the board (its firmware's `SLOW_UPDATE`), or as given;
+/// `latency_s`: 0 unless given, in whole steps of `dt_s`.
+#[test]
+fn ir_sampling_and_latency_keys() {
+    let board = "media.rab.reception=\"board\"";
+    assert_eq!(ok(BASE, &[]).world.ir.sample_period_s, 0.0);
+    assert_eq!(ok(BASE, &[board]).world.ir.sample_period_s, 0.0);
+    assert_eq!(ok(BASE, &[board, "sensors.ir.sample_period_s=0"]).world.ir.sample_period_s, 0.0);
+    assert_eq!(ok(BASE, &["sensors.ir.sample_period_s=0.01"]).world.ir.sample_period_s, 0.01);
+    let s = ok(BASE, &[]);
+    assert!(s.world.robots.iter().all(|r| r.latency_s == 0.0));
+    let s = ok(BASE, &["robots.follower.latency_s=0.064"]);
+    assert_eq!((s.world.robots[0].latency_s, s.world.robots[1].latency_s), (0.0, 0.064));
+    // half a step is the least other than 0; under it would round to no delay
+    ok(BASE, &["robots.leader.latency_s=0.016"]);
+    let e = err(BASE, &["robots.leader.latency_s=0.0159"]);
+    assert_eq!(e.field(), Some("robots.leader.latency_s"), "{e}");
+    assert!(e.to_string().contains("half a step (dt_s / 2 = 0.016 s)"), "{e}");
+    let e = err(BASE, &["experiment.dt_s=1e-4", "robots.leader.latency_s=0.5"]);
+    assert!(e.to_string().contains("5000 steps") && e.to_string().contains("1000"), "{e}");
+}
+
 // ---------------------------------------------------------------- bounds
 
 /// A third robot with the Braitenberg controller, for its table's rows.

@@ -8,7 +8,8 @@ use wallfollow_control::{
 
 use crate::metrics::Role;
 use wallfollow_sim::{
-    BodyParams, IrParams, Pose, RabParams, RangeNoise, RobotSpec, Segment, Vec2, WallSpec, Wire, WorldSpec,
+    BodyParams, IrParams, MAX_LATENCY_STEPS, Pose, RabParams, RabReception, RangeNoise, RobotSpec, Segment,
+    Vec2, WallSpec, Wire, WorldSpec, latency_steps,
 };
 
 use super::bounds::{self, Sign, b};
@@ -291,7 +292,7 @@ pub(crate) fn build(
     let mut entries = Vec::with_capacity(raw_robots.len());
     let mut targets: Vec<Option<usize>> = Vec::with_capacity(raw_robots.len());
     for (i, r) in raw_robots.iter().enumerate() {
-        let (spec, entry, target) = robot(ctx, &rp.i(i), r, &names, merged, registry)?;
+        let (spec, entry, target) = robot(ctx, &rp.i(i), r, &names, merged, registry, dt_s)?;
         specs.push(spec);
         entries.push(entry);
         targets.push(target);
@@ -316,6 +317,11 @@ pub(crate) fn build(
         return Err(ctx.error(&br_path, format!("must be in (0, 1], got {}", ir.body_reflection)));
     }
     check(ctx, &br_path, ir.body_reflection, b!("sensors.ir.body_reflection"))?;
+    let sp_path = root.k("sensors").k("ir").k("sample_period_s");
+    let ir_period = ir_raw
+        .sample_period_s
+        .map(|v| check(ctx, &sp_path, v, b!("sensors.ir.sample_period_s")))
+        .transpose()?;
 
     // [media]
     let wire = match raw.media.wire.as_deref() {
@@ -326,6 +332,12 @@ pub(crate) fn build(
         },
     };
     let rab = rab(ctx, &root.k("media").k("rab"), &raw.media.rab.unwrap_or_default())?;
+    // the e-puck2 samples its IR at 20 Hz when it works with the board (epuck.rs);
+    // the ideal model keeps a reading every control period
+    ir.sample_period_s = ir_period.unwrap_or(match rab.reception {
+        RabReception::Board(_) => 0.0,
+        RabReception::Ideal => 0.0,
+    });
 
     let seed = seed.unwrap_or(file_seed.unsigned_abs());
     let world = WorldSpec { walls, robots: specs, dt_s, seed, ir, rab };
@@ -362,6 +374,7 @@ fn robot(
     names: &[&str],
     merged: &str,
     registry: &Registry,
+    dt_s: f64,
 ) -> Result<(RobotSpec, RobotEntry, Option<usize>)> {
     if !r.pose.iter().all(|v| v.is_finite()) {
         return Err(
@@ -383,6 +396,7 @@ fn robot(
     }
     let color = r.color.as_deref().map(|c| parse_color(ctx, &p.k("color"), c)).transpose()?;
     let body = body(ctx, &p.k("body"), r.body.as_ref().unwrap_or(&RawBody::default()))?;
+    let latency_s = latency(ctx, &p.k("latency_s"), r.latency_s, dt_s)?;
 
     let kinds = registry.names();
     let kind = one_of(ctx, &p.k("controller"), "controller", &r.controller, &kinds)?;
@@ -420,8 +434,39 @@ fn robot(
         pose: Pose::new(r.pose[0], r.pose[1], r.pose[2]),
         body,
         motor_gain,
+        latency_s,
     };
     Ok((spec, RobotEntry { name: r.name.clone(), color, controller }, target))
+}
+
+/// A robot's `latency_s` at `p` (0 if absent): applied in whole steps of `dt_s`,
+/// so a latency other than 0 must be at least half a step (it would round to none)
+/// and at most [`MAX_LATENCY_STEPS`] steps.
+fn latency(ctx: &Context<'_>, p: &FieldPath, v: Option<f64>, dt_s: f64) -> Result<f64> {
+    let l = num(ctx, p, v, 0.0, b!("robots.<name>.latency_s"))?;
+    if l > 0.0 && l < dt_s / 2.0 {
+        return Err(ctx.error(
+            p,
+            format!(
+                "must be 0 or at least half a step (dt_s / 2 = {} s): the delay is applied in whole \
+                 steps of dt_s, got {}",
+                bounds::fmt_num(dt_s / 2.0),
+                bounds::fmt_num(l)
+            ),
+        ));
+    }
+    if latency_steps(l, dt_s).is_none() {
+        return Err(ctx.error(
+            p,
+            format!(
+                "gives {} steps of delay at dt_s = {dt_s} s, more than the {MAX_LATENCY_STEPS} a robot may \
+                 have, got {}",
+                bounds::fmt_num((l / dt_s).round()),
+                bounds::fmt_num(l)
+            ),
+        ));
+    }
+    Ok(l)
 }
 
 pub(crate) fn wall_follow(

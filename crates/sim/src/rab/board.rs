@@ -190,15 +190,6 @@ fn intensity(me: usize, p: &RabParams, c: &Detection) -> f64 {
     }
 }
 
-/// SplitMix64's finaliser: a well-mixed 64-bit hash.
-#[inline]
-fn mix(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
 impl Board {
     pub fn new(p: BoardParams, rab: &RabParams, seed: u64) -> Self {
         let mut cos_a = [0.0; N_RX];
@@ -264,8 +255,7 @@ impl Board {
     /// A uniform in [0, 1) from the hash of (seed, robot, k, salt).
     #[inline]
     fn unit(&self, robot: usize, k: i64, salt: u64) -> f64 {
-        let h = mix(mix(mix(self.seed ^ salt) ^ robot as u64) ^ k as u64);
-        (h >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+        crate::hash::unit(self.seed, robot, k, salt)
     }
 
     /// Robot `robot`'s emission period, s (`dt` the control period).

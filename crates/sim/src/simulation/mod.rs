@@ -143,6 +143,12 @@ fn check_finite(spec: &WorldSpec) -> Result<(), SimError> {
     if !numbers.iter().all(|v| v.is_finite()) {
         return Err(SimError::Invalid("the range & bearing parameters must be finite".into()));
     }
+    let ir_period = spec.ir.sample_period_s;
+    if !(ir_period.is_finite() && ir_period >= 0.0) {
+        return Err(SimError::Invalid(format!(
+            "the IR sample period must be finite and >= 0, got {ir_period}"
+        )));
+    }
     for r in &spec.robots {
         let p = r.pose;
         let b = &r.body;
@@ -157,8 +163,25 @@ fn check_finite(spec: &WorldSpec) -> Result<(), SimError> {
                 r.name
             )));
         }
+        if latency_steps(r.latency_s, spec.dt_s).is_none() {
+            return Err(SimError::Invalid(format!(
+                "robot {:?}: latency must be finite, >= 0 and at most {MAX_LATENCY_STEPS} steps, got {} s",
+                r.name, r.latency_s
+            )));
+        }
     }
     Ok(())
+}
+
+/// Most steps a wheel command may be delayed ([`RobotSpec::latency_s`]): each
+/// robot keeps that many commands.
+pub const MAX_LATENCY_STEPS: usize = 1000;
+
+/// `latency_s` in whole steps of `dt_s` (rounded to the nearest, halves up), `None`
+/// if it is not finite, negative or more than [`MAX_LATENCY_STEPS`].
+pub fn latency_steps(latency_s: f64, dt_s: f64) -> Option<usize> {
+    let k = (latency_s / dt_s).round();
+    (latency_s.is_finite() && latency_s >= 0.0 && k <= MAX_LATENCY_STEPS as f64).then_some(k as usize)
 }
 
 impl Simulation {
@@ -221,7 +244,10 @@ impl Simulation {
         let agents = controllers
             .into_iter()
             .enumerate()
-            .map(|(i, controller)| Agent::new(controller, spec.seed, i, rab_cap))
+            .map(|(i, controller)| {
+                let latency = latency_steps(spec.robots[i].latency_s, spec.dt_s).unwrap_or(0);
+                Agent::new(controller, spec.seed, i, rab_cap, spec.ir.sample_period_s, latency)
+            })
             .collect();
         let states = spec
             .robots

@@ -12,7 +12,7 @@ use crate::simulation::{BoxedController, RobotState};
 use crate::walls::Walls;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use wallfollow_control::{RabReading, Readings, RobotId};
+use wallfollow_control::{RabReading, Readings, RobotId, WheelCommand};
 
 /// Independent noise streams per robot (ARGoS habit: one named stream per source,
 /// so adding a sensor does not change another's noise).
@@ -40,13 +40,34 @@ pub(super) struct Agent {
     /// for the ideal model).
     pub board_frames: Vec<BoardFrame>,
     readings: Vec<RabReading>,
+    /// The IR readings of the last update, handed over again until the next one
+    /// (`IrParams::sample_period_s`).
+    ir_held: [u16; 8],
+    /// Phase of the IR updates, s: they fall at `ir_phase_s + k * period`.
+    ir_phase_s: f64,
+    /// Wheel commands decided but not applied yet, oldest at `pending_head` (empty
+    /// without latency): a ring of `round(latency_s / dt_s)` commands.
+    pending: Vec<WheelCommand>,
+    pending_head: usize,
 }
+
+/// Salt of the IR sampling phase's hash (the board's schedules use 1-3).
+const IR_PHASE_SALT: u64 = 0x4952;
 
 impl Agent {
     /// Robot `i`'s agent in a world seeded with `seed`, with room for `rab_cap`
     /// detections up front (so the buffers reach their high-water mark early: no
     /// allocation in the warm loop).
-    pub fn new(controller: BoxedController, seed: u64, i: usize, rab_cap: usize) -> Self {
+    /// `ir_period_s` is the IR sampling period (0 = every step) and
+    /// `latency_steps` the steps between deciding a command and applying it.
+    pub fn new(
+        controller: BoxedController,
+        seed: u64,
+        i: usize,
+        rab_cap: usize,
+        ir_period_s: f64,
+        latency_steps: usize,
+    ) -> Self {
         Agent {
             controller,
             ir_rng: stream(seed, i, Stream::Ir),
@@ -54,7 +75,32 @@ impl Agent {
             detections: Vec::with_capacity(rab_cap),
             board_frames: Vec::new(),
             readings: Vec::with_capacity(rab_cap),
+            ir_held: [0; 8],
+            ir_phase_s: ir_period_s * crate::hash::unit(seed, i, 0, IR_PHASE_SALT),
+            pending: vec![WheelCommand::default(); latency_steps],
+            pending_head: 0,
         }
+    }
+
+    /// Whether the IR readings update in the step starting at `t` (period `dt`):
+    /// the first step, and every step whose interval `(t - dt, t]` holds an update
+    /// instant `ir_phase_s + k * period`.
+    fn ir_due(&self, period: f64, t: f64, dt: f64, step: u64) -> bool {
+        if period <= 0.0 || step == 0 {
+            return true;
+        }
+        let k = |x: f64| ((x - self.ir_phase_s) / period).floor();
+        k(t) > k(t - dt)
+    }
+
+    /// The command to apply now, given the one just decided (itself without latency).
+    fn delay(&mut self, decided: WheelCommand) -> WheelCommand {
+        if self.pending.is_empty() {
+            return decided;
+        }
+        let applied = std::mem::replace(&mut self.pending[self.pending_head], decided);
+        self.pending_head = (self.pending_head + 1) % self.pending.len();
+        applied
     }
 }
 
@@ -77,6 +123,8 @@ pub(super) struct SenseCtx<'a> {
     pub dt: f64,
     /// Simulated time at the start of the step, s.
     pub time_s: f64,
+    /// Steps done before this one.
+    pub step: u64,
     /// What the e-puck2 wire does to readings and commands (`None`: nothing).
     pub wire: Option<&'a Epuck2Wire>,
 }
@@ -85,8 +133,15 @@ impl SenseCtx<'_> {
     /// Senses and decides for robot `i`; returns `(sin, cos)` of its heading.
     pub fn sense_and_decide(&self, i: usize, agent: &mut Agent, state: &mut RobotState) -> (f64, f64) {
         let pose = &self.poses[i];
+        let period = self.ir.sample_period_s();
+        let ir_due = agent.ir_due(period, self.time_s, self.dt, self.step);
         let (mut ir_raw, sin_cos) = SCRATCH.with_borrow_mut(|(ir, rab)| {
-            let raw = self.ir.sense(pose, i, self.walls, self.bodies, &mut agent.ir_rng, ir);
+            let (raw, sin_cos) = if ir_due {
+                let raw = self.ir.sense(pose, i, self.walls, self.bodies, &mut agent.ir_rng, ir);
+                (raw, ir.heading_sin_cos())
+            } else {
+                (agent.ir_held, crate::math::sin_cos(pose.theta))
+            };
             if self.rab.is_board() {
                 self.rab.receive_board(
                     i,
@@ -111,8 +166,9 @@ impl SenseCtx<'_> {
                     rab,
                 );
             }
-            (raw, ir.heading_sin_cos())
+            (raw, sin_cos)
         });
+        agent.ir_held = ir_raw;
         agent.readings.clear();
         agent.readings.extend(agent.detections.iter().map(|d| d.reading));
         if let Some(w) = self.wire {
@@ -124,6 +180,8 @@ impl SenseCtx<'_> {
             // the command as the robot applies it; the move and any re-plan use it
             state.decision.wheels = w.wheels(state.decision.wheels);
         }
+        // the command the wheels get now (the one decided `latency_steps` ago)
+        state.decision.wheels = agent.delay(state.decision.wheels);
         state.ir_raw = ir_raw;
         sin_cos
     }

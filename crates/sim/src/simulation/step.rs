@@ -65,6 +65,7 @@ impl Simulation {
             poses: &self.poses,
             dt,
             time_s: self.steps as f64 * dt,
+            step: self.steps,
             wire: self.wire.as_ref(),
         };
         // the view is built field by field (not `self.view()`): agents and states

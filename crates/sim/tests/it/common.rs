@@ -50,7 +50,7 @@ pub fn robot(name: &str, pose: Pose) -> RobotSpec {
 
 /// A robot with the given body and motor gains.
 pub fn robot_with(name: &str, pose: Pose, body: BodyParams, motor_gain: [f64; 2]) -> RobotSpec {
-    RobotSpec { name: name.to_string(), pose, body, motor_gain }
+    RobotSpec { name: name.to_string(), pose, body, motor_gain, latency_s: 0.0 }
 }
 
 /// IR sensors without noise.

@@ -215,3 +215,32 @@ fn the_board_model_is_bit_identical_across_threads() {
     }
     assert_eq!(first_difference(&runs[0], &runs[1]), None, "wall followers, 1 vs 2 threads");
 }
+
+/// The robot loop's timing (IR held between updates at its sampling period, wheel
+/// commands applied late) keeps runs bit-identical across threads, with the board
+/// model and with the ideal one.
+#[test]
+fn ir_sampling_and_latency_are_bit_identical_across_threads() {
+    for board in [false, true] {
+        let mut spec = benchmark_world(150, 5);
+        if board {
+            spec.rab.reception = RabReception::Board(BoardParams::default());
+        }
+        // updates every 2.5 steps of 0.1 s; latencies of 0, 1 and 2 steps
+        spec.ir.sample_period_s = 0.25;
+        for (i, r) in spec.robots.iter_mut().enumerate() {
+            r.latency_s = 0.1 * (i % 3) as f64;
+        }
+        let one = run(&spec, 1, 40);
+        for threads in [2, 3] {
+            assert_eq!(
+                first_difference(&one, &run(&spec, threads, 40)),
+                None,
+                "board {board}, 1 thread vs {threads}"
+            );
+        }
+        let mut plain = benchmark_world(150, 5);
+        plain.rab.reception = spec.rab.reception;
+        assert_ne!(run(&plain, 1, 40)[10], one[10], "the timing changes the run (board {board})");
+    }
+}

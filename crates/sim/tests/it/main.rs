@@ -8,5 +8,6 @@ mod determinism;
 mod extreme;
 mod leader;
 mod symmetry;
+mod timing;
 mod tunnelling;
 mod wire;
