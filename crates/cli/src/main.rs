@@ -144,8 +144,9 @@ enum Command {
     /// on URL` per robot once ready, runs in real time (or, with --lockstep, one
     /// control period per sensor request of every linked robot) until the
     /// scenario's duration or SIGINT/SIGTERM, then writes the world's ground truth
-    /// (the files of `run`) and commands.csv (every speed command received, with
-    /// its time) into DIR, and exits 0. See crates/link/README.md.
+    /// (the files of `run`), commands.csv (every speed command received, with
+    /// its time) and sensors.csv (every sensor packet sent) into DIR, and exits 0.
+    /// See crates/link/README.md.
     FakeEpuck {
         /// The scenario file (TOML).
         scenario: PathBuf,

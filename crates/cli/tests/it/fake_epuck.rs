@@ -33,7 +33,7 @@ fn fake_epuck_prints_where_it_listens_and_stops_on_sigterm() {
     let status = child.wait().unwrap();
     let rest: Vec<String> = lines.map_while(Result::ok).collect();
     assert!(status.success(), "{status:?} {rest:?}");
-    for f in ["summary.json", "trajectory.csv", "detections.csv", "commands.csv"] {
+    for f in ["summary.json", "trajectory.csv", "detections.csv", "commands.csv", "sensors.csv"] {
         assert!(out.join(f).exists(), "{f} missing; stdout {rest:?}");
     }
     assert!(rest.last().unwrap().contains("0 steps"), "{rest:?}");

@@ -114,6 +114,26 @@ pub struct LoggedCommand {
     pub right_steps_s: i16,
 }
 
+/// One row of the sensor log: a whole sensor packet a robot sent (WiFi `0x02`
+/// reply or sercom `0xF8`), the values as encoded on the wire.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoggedSensors {
+    /// Wall-clock time since the fake started, s.
+    pub wall_s: f64,
+    /// Steps the world had done.
+    pub step: u64,
+    /// Robot name.
+    pub robot: String,
+    /// `wifi` or `sercom`.
+    pub link: &'static str,
+    /// IR proximity ps0..ps7, raw.
+    pub prox: [u16; 8],
+    /// Motor steps left, right (wrapped to 16 bits as sent).
+    pub steps: [i16; 2],
+    /// Battery, raw.
+    pub battery_raw: u16,
+}
+
 /// What one linked robot holds.
 #[derive(Debug)]
 pub(crate) struct RobotSlot {
@@ -145,6 +165,8 @@ pub(crate) struct World {
     /// The run is over.
     pub(crate) finished: bool,
     log: Vec<LoggedCommand>,
+    /// Every whole sensor packet sent.
+    sent: Vec<LoggedSensors>,
 }
 
 /// The world's shared state, its condition variable and the constants.
@@ -211,6 +233,23 @@ impl Shared {
             right_steps_s: right,
         };
         w.log.push(row);
+    }
+
+    /// The sensor packet robot `slot` sends now over `link` (`wifi`, `sercom`),
+    /// recorded in the sensor log.
+    pub(crate) fn send_sensors(&self, w: &mut World, slot: usize, link: &'static str) -> SensorPacket {
+        let p = sensor_packet(&w.robots[slot]);
+        let row = LoggedSensors {
+            wall_s: self.started.elapsed().as_secs_f64(),
+            step: w.step,
+            robot: w.robots[slot].name.clone(),
+            link,
+            prox: p.prox,
+            steps: p.steps,
+            battery_raw: p.battery_raw,
+        };
+        w.sent.push(row);
+        p
     }
 
     /// Sets a robot's step counters (sercom `0xB0`, or `0xF7` with the steps flag).
@@ -306,6 +345,8 @@ pub struct FakeReport {
     pub result: RunResult,
     /// Every speed command received.
     pub commands: Vec<LoggedCommand>,
+    /// Every whole sensor packet sent.
+    pub sensors: Vec<LoggedSensors>,
     /// Per linked robot: name, malformed inputs, WiFi commands dropped.
     pub counters: Vec<(String, u64, u64)>,
 }
@@ -313,6 +354,26 @@ pub struct FakeReport {
 /// Columns of commands.csv.
 pub const COMMANDS_COLUMNS: [&str; 7] =
     ["wall_s", "step", "sim_t_s", "robot", "command", "left_steps_s", "right_steps_s"];
+
+/// Columns of sensors.csv.
+pub const SENSORS_COLUMNS: [&str; 16] = [
+    "wall_s",
+    "step",
+    "sim_t_s",
+    "robot",
+    "link",
+    "prox0",
+    "prox1",
+    "prox2",
+    "prox3",
+    "prox4",
+    "prox5",
+    "prox6",
+    "prox7",
+    "left_steps",
+    "right_steps",
+    "battery_raw",
+];
 
 /// A listening link, before the world starts.
 enum Listener {
@@ -368,7 +429,13 @@ pub fn run_fake(
         listeners.push(listener);
     }
     let shared = Arc::new(Shared {
-        world: Mutex::new(World { robots: slots, step: 0, finished: false, log: Vec::new() }),
+        world: Mutex::new(World {
+            robots: slots,
+            step: 0,
+            finished: false,
+            log: Vec::new(),
+            sent: Vec::new(),
+        }),
         cv: Condvar::new(),
         lockstep: opts.lockstep,
         dt_s: s.world.dt_s,
@@ -412,16 +479,17 @@ pub fn run_fake(
     let mut pacer = FakePacer { shared: Arc::clone(&shared), stop };
     let run_opts = RunOptions { threads: 1, logs: true, plots: opts.plots, ..RunOptions::default() };
     let result = run_paced_to_dir(s, out, run_opts, Paced { controllers, pacer: &mut pacer });
-    let (commands, counters) = {
+    let (commands, sensors, counters) = {
         let mut w = shared.lock();
         w.finished = true;
         shared.cv.notify_all();
         let counters = w.robots.iter().map(|r| (r.name.clone(), r.malformed, r.dropped)).collect();
-        (std::mem::take(&mut w.log), counters)
+        (std::mem::take(&mut w.log), std::mem::take(&mut w.sent), counters)
     };
     let result = result?;
     write_commands(&out.join("commands.csv"), &commands, s.world.dt_s)?;
-    Ok(FakeReport { result, commands, counters })
+    write_sensors(&out.join("sensors.csv"), &sensors, s.world.dt_s)?;
+    Ok(FakeReport { result, commands, sensors, counters })
 }
 
 fn write_commands(path: &Path, rows: &[LoggedCommand], dt_s: f64) -> Result<(), FakeError> {
@@ -444,4 +512,108 @@ fn write_commands(path: &Path, rows: &[LoggedCommand], dt_s: f64) -> Result<(), 
     }
     let f = w.into_inner().map_err(|e| io(e.into_error()))?;
     f.commit().map_err(io)
+}
+
+/// sensors.csv: one row per whole sensor packet sent, in the order sent (so the
+/// k-th packet a client read on a link is the k-th row of its robot and link).
+fn write_sensors(path: &Path, rows: &[LoggedSensors], dt_s: f64) -> Result<(), FakeError> {
+    write_csv(
+        path,
+        &SENSORS_COLUMNS,
+        rows.iter().map(|r| {
+            let mut rec = vec![
+                format!("{:.6}", r.wall_s),
+                r.step.to_string(),
+                format!("{:.3}", r.step as f64 * dt_s),
+                r.robot.clone(),
+                r.link.to_owned(),
+            ];
+            rec.extend(r.prox.iter().map(|v| v.to_string()));
+            rec.extend(r.steps.iter().map(|v| v.to_string()));
+            rec.push(r.battery_raw.to_string());
+            rec
+        }),
+    )
+}
+
+fn write_csv(path: &Path, header: &[&str], rows: impl Iterator<Item = Vec<String>>) -> Result<(), FakeError> {
+    let io = |source| FakeError::Io { path: path.to_path_buf(), source };
+    let file = wallfollow_fsio::AtomicFile::create(path).map_err(io)?;
+    let mut w = csv::WriterBuilder::new().terminator(csv::Terminator::Any(b'\n')).from_writer(file);
+    let csv_io = |e: csv::Error| FakeError::Io { path: path.to_path_buf(), source: e.into() };
+    w.write_record(header).map_err(csv_io)?;
+    for rec in rows {
+        w.write_record(rec).map_err(csv_io)?;
+    }
+    let f = w.into_inner().map_err(|e| io(e.into_error()))?;
+    f.commit().map_err(io)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn one_robot() -> Shared {
+        let slot = RobotSlot {
+            name: "leader".into(),
+            index: 0,
+            cmd: [0, 0],
+            ir: [1, 2, 3, 4, 5, 6, 7, 4095],
+            // 32768.4 steps wrap to -32768 on the wire
+            steps: [32768.4, -2.6],
+            rab: RegisterFile::new(),
+            requested: false,
+            malformed: 0,
+            dropped: 0,
+        };
+        Shared {
+            world: Mutex::new(World {
+                robots: vec![slot],
+                step: 7,
+                finished: false,
+                log: Vec::new(),
+                sent: Vec::new(),
+            }),
+            cv: Condvar::new(),
+            lockstep: false,
+            dt_s: 0.032,
+            started: Instant::now(),
+            units: WheelUnits::default(),
+            cal: RangeCalibration::default(),
+        }
+    }
+
+    #[test]
+    fn every_sensor_packet_sent_is_logged_as_encoded() {
+        let shared = one_robot();
+        let mut w = shared.lock();
+        let p = shared.send_sensors(&mut w, 0, "wifi");
+        let bytes = p.encode_wifi();
+        // what the client decodes: ps7 at offsets 51-52, steps at 79-82, battery 83-84
+        assert_eq!([bytes[51], bytes[52]], [0xFF, 0x0F]);
+        assert_eq!([bytes[79], bytes[80], bytes[81], bytes[82]], [0x00, 0x80, 0xFD, 0xFF]);
+        w.robots[0].ir[0] = 99;
+        shared.send_sensors(&mut w, 0, "sercom");
+        let sent = std::mem::take(&mut w.sent);
+        assert_eq!(sent.len(), 2);
+        let r = &sent[0];
+        assert_eq!((r.step, r.robot.as_str(), r.link), (7, "leader", "wifi"));
+        assert_eq!(r.prox, [1, 2, 3, 4, 5, 6, 7, 4095]);
+        assert_eq!(r.steps, [-32768, -3]);
+        assert_eq!(r.battery_raw, BATTERY_RAW);
+        assert_eq!((sent[1].prox[0], sent[1].link), (99, "sercom"));
+
+        let dir = std::env::temp_dir().join(format!("wallfollow-fake-sensors-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("sensors.csv");
+        write_sensors(&path, &sent, 0.032).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], SENSORS_COLUMNS.join(","));
+        let row: Vec<&str> = lines[1].split(',').collect();
+        assert_eq!(row.len(), SENSORS_COLUMNS.len());
+        assert_eq!(row[1..].join(","), "7,0.224,leader,wifi,1,2,3,4,5,6,7,4095,-32768,-3,3800");
+        assert!(lines[2].contains(",sercom,99,"));
+    }
 }

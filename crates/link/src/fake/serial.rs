@@ -13,7 +13,7 @@ use std::sync::Arc;
 
 use wallfollow_wire::sercom::{BANNER, ChainParser, Command, Event, RAB_I2C_ADDR, Reply};
 
-use super::{BATTERY_RAW, Shared, World, sensor_packet, steps_i16};
+use super::{BATTERY_RAW, Shared, World, steps_i16};
 use crate::transport::Pty;
 
 /// Serves robot `slot` on `pty` until the process ends.
@@ -93,7 +93,7 @@ fn execute(shared: &Shared, slot: usize, c: Command, sensed_in_chain: &mut bool)
             Reply::Nothing
         }
         Command::GetSpeed => Reply::Speed(w.robots[slot].cmd),
-        Command::GetAllSensors => Reply::AllSensors(sensor_packet(&w.robots[slot])),
+        Command::GetAllSensors => Reply::AllSensors(shared.send_sensors(&mut w, slot, "sercom")),
         Command::GetProximity => Reply::Proximity(w.robots[slot].ir),
         Command::GetAmbient => Reply::Ambient([0; 8]),
         Command::GetSteps => Reply::Steps(steps_i16(w.robots[slot].steps)),

@@ -23,7 +23,7 @@ use wallfollow_wire::wifi::{
     REQUEST_SENSORS,
 };
 
-use super::{Shared, sensor_packet};
+use super::Shared;
 
 /// Time between two streamed replies (the firmware's loop runs at roughly 50-90
 /// Hz, limited by the ESP32-F407 UART).
@@ -65,9 +65,9 @@ fn reply(shared: &Shared, slot: usize, request: u8, lockstep: bool) -> Vec<u8> {
         out.resize(1 + IMAGE_LEN, 0);
     }
     if request & REQUEST_SENSORS != 0 {
-        let w = if lockstep { shared.sensor_request(slot) } else { shared.lock() };
+        let mut w = if lockstep { shared.sensor_request(slot) } else { shared.lock() };
         out.push(HEADER_SENSORS);
-        out.extend_from_slice(&sensor_packet(&w.robots[slot]).encode_wifi());
+        out.extend_from_slice(&shared.send_sensors(&mut w, slot, "wifi").encode_wifi());
     }
     if request & (REQUEST_IMAGE | REQUEST_SENSORS) == 0 {
         out.push(HEADER_EMPTY);
