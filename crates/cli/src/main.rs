@@ -50,8 +50,9 @@ Exit codes: 0 success, 2 invalid input (nothing is written), 1 other failures.";
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Simulate a scenario and write summary.json, trajectory.csv, detections.csv,
-    /// trajectory.svg and trajectory.png into the output directory. SIGINT (Ctrl-C)
+    /// Simulate a scenario and write summary.json, world.json, trajectory.csv,
+    /// detections.csv, ir.csv, trajectory.svg and trajectory.png into the output
+    /// directory. SIGINT (Ctrl-C)
     /// or SIGTERM stops the run within a step: it removes its temporary files,
     /// leaves the directory as it was and exits 1 (a second signal exits at once).
     Run {
@@ -74,13 +75,13 @@ enum Command {
         /// with a warning.
         #[arg(long, default_value_t = 1, value_name = "N", value_parser = at_least_one)]
         threads: usize,
-        /// Skip trajectory.csv and detections.csv.
+        /// Skip trajectory.csv, detections.csv and ir.csv.
         #[arg(long)]
         no_logs: bool,
         /// Skip trajectory.svg and trajectory.png.
         #[arg(long)]
         no_plots: bool,
-        /// Largest estimated size of trajectory.csv + detections.csv, bytes: a run
+        /// Largest estimated size of trajectory.csv + detections.csv + ir.csv, bytes: a run
         /// whose logs would be larger exits 2 before writing anything
         /// (docs/scenarios.md, "Size of the outputs"); 0 means no limit.
         #[arg(long, value_name = "BYTES", default_value_t = wallfollow_experiment::run::DEFAULT_MAX_OUTPUT_BYTES)]
@@ -109,8 +110,9 @@ enum Command {
     /// Run a scenario's controllers on real e-puck2 robots, one link per robot
     /// (docs/robots.md). Runs for the scenario's duration or until SIGINT/SIGTERM,
     /// then stops the robots and exits 0; writes trajectory.csv (wheel odometry),
-    /// detections.csv (what the R&B boards reported), link.csv (per period: bytes,
-    /// round-trip time, late periods) and summary.json. The robots get zero speeds
+    /// detections.csv (what the R&B boards reported), ir.csv (every sensor packet's
+    /// IR values), link.csv (per period: bytes, round-trip time, late periods),
+    /// summary.json and world.json. The robots get zero speeds
     /// on any error, on exit, and whenever no fresh sensor packet came for 200 ms.
     Robot {
         /// The scenario file (TOML).

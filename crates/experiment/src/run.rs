@@ -16,6 +16,8 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use wallfollow_fsio::AtomicFile;
 use wallfollow_plot::{self as plot, PlotRobot, TrajectoryPlot};
+pub use wallfollow_runlog::IR_COLUMNS;
+use wallfollow_runlog::{IrRing, Source, WORLD_FORMAT, World};
 use wallfollow_sim::{BoxedController, Provenance, SimError, Simulation};
 
 /// Errors while running (not input errors: those are found before a run starts).
@@ -102,7 +104,7 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
 pub struct RunOptions {
     /// Threads for sensing and control (results do not depend on it).
     pub threads: usize,
-    /// Write trajectory.csv and detections.csv.
+    /// Write trajectory.csv, detections.csv and ir.csv.
     pub logs: bool,
     /// Write trajectory.svg and trajectory.png.
     pub plots: bool,
@@ -133,21 +135,27 @@ pub struct OutputEstimate {
     pub detection_rows: u64,
     /// Bytes of detections.csv.
     pub detections_bytes: u64,
+    /// Rows of ir.csv (robots x steps).
+    pub ir_rows: u64,
+    /// Bytes of ir.csv.
+    pub ir_bytes: u64,
 }
 
 impl OutputEstimate {
-    /// Both logs, bytes.
+    /// The three logs, bytes.
     pub fn total(&self) -> u64 {
-        self.trajectory_bytes.saturating_add(self.detections_bytes)
+        self.trajectory_bytes.saturating_add(self.detections_bytes).saturating_add(self.ir_bytes)
     }
 
     fn describe(&self) -> String {
         format!(
-            "trajectory.csv {} in {} rows, detections.csv {} in about {} rows",
+            "trajectory.csv {} in {} rows, detections.csv {} in about {} rows, ir.csv {} in {} rows",
             human_bytes(self.trajectory_bytes),
             self.trajectory_rows,
             human_bytes(self.detections_bytes),
-            self.detection_rows
+            self.detection_rows,
+            human_bytes(self.ir_bytes),
+            self.ir_rows
         )
     }
 }
@@ -188,6 +196,8 @@ fn record_bytes(fields: &[&str]) -> u64 {
 ///   most as many bodies as fit in a disc of `range_m` (`((range_m + r) / r)^2`
 ///   for the smallest body radius r); at most `max_messages` if capped, 0 with the
 ///   medium off. A row is measured like a trajectory row.
+/// - ir.csv: one row per robot per step, `steps x robots` rows, each measured
+///   with the time at the end, the robot's name and eight values of 4095.
 ///
 /// summary.json and the plots are a few hundred kB whatever the run, and not
 /// counted.
@@ -202,7 +212,10 @@ pub fn estimate_output(s: &Scenario) -> OutputEstimate {
     let modes = ["wall_follow", "wall_lost", "tracking", "avoiding", "target_lost", "braitenberg"];
     let mode = modes.iter().copied().max_by_key(|m| m.len()).unwrap_or("");
     let mut trajectory_bytes = 0u64;
+    let mut ir_bytes = 0u64;
     for (spec, r) in s.world.robots.iter().zip(&s.robots) {
+        let ir_row = [t.as_str(), &r.name, "4095", "4095", "4095", "4095", "4095", "4095", "4095", "4095"];
+        ir_bytes = ir_bytes.saturating_add(record_bytes(&ir_row).saturating_mul(steps));
         let wheel = format!("{:.4}", -spec.body.max_wheel_rad_s * spec.motor_gain[0].max(spec.motor_gain[1]));
         let row = [
             t.as_str(),
@@ -259,6 +272,8 @@ pub fn estimate_output(s: &Scenario) -> OutputEstimate {
         trajectory_bytes,
         detection_rows,
         detections_bytes,
+        ir_rows: n.saturating_mul(steps),
+        ir_bytes,
     }
 }
 
@@ -396,19 +411,24 @@ fn csv_err(path: &Path) -> impl FnOnce(csv::Error) -> RunError + '_ {
 struct Logs {
     traj: csv::Writer<AtomicFile>,
     det: csv::Writer<AtomicFile>,
+    ir: csv::Writer<AtomicFile>,
     traj_path: PathBuf,
     det_path: PathBuf,
+    ir_path: PathBuf,
 }
 
 impl Logs {
     fn create(dir: &Path) -> Result<Self, RunError> {
         let traj_path = dir.join("trajectory.csv");
         let det_path = dir.join("detections.csv");
+        let ir_path = dir.join(wallfollow_runlog::files::IR);
         let mut traj = log_writer(&traj_path)?;
         let mut det = log_writer(&det_path)?;
+        let mut ir = log_writer(&ir_path)?;
         traj.write_record(TRAJECTORY_COLUMNS).map_err(csv_err(&traj_path))?;
         det.write_record(DETECTIONS_COLUMNS).map_err(csv_err(&det_path))?;
-        Ok(Logs { traj, det, traj_path, det_path })
+        ir.write_record(IR_COLUMNS).map_err(csv_err(&ir_path))?;
+        Ok(Logs { traj, det, ir, traj_path, det_path, ir_path })
     }
 
     fn write_state(&mut self, sim: &Simulation, names: &[String], t: f64) -> Result<(), RunError> {
@@ -441,6 +461,13 @@ impl Logs {
                     prov,
                 ])
                 .map_err(csv_err(&self.traj_path))?;
+            let mut ir_row: [String; 10] = Default::default();
+            ir_row[0].clone_from(&t);
+            ir_row[1].clone_from(&names[i]);
+            for (slot, v) in ir_row[2..].iter_mut().zip(st.ir_raw) {
+                *slot = v.to_string();
+            }
+            self.ir.write_record(&ir_row).map_err(csv_err(&self.ir_path))?;
             for (k, d) in dets.iter().enumerate() {
                 let sender = names.get(d.reading.sender as usize).map_or("?", |s| s.as_str());
                 let surface = match d.provenance {
@@ -470,8 +497,8 @@ impl Logs {
         Ok(())
     }
 
-    /// The two logs, whole, still to be committed.
-    fn finish(self) -> Result<[AtomicFile; 2], RunError> {
+    /// The three logs, whole, still to be committed.
+    fn finish(self) -> Result<[AtomicFile; 3], RunError> {
         let traj = self
             .traj
             .into_inner()
@@ -480,7 +507,9 @@ impl Logs {
             .det
             .into_inner()
             .map_err(|e| RunError::Io { path: self.det_path, source: e.into_error() })?;
-        Ok([traj, det])
+        let ir =
+            self.ir.into_inner().map_err(|e| RunError::Io { path: self.ir_path, source: e.into_error() })?;
+        Ok([traj, det, ir])
     }
 }
 
@@ -538,6 +567,10 @@ pub fn run_paced_to_dir(
         outputs.extend(l.finish()?);
     }
     outputs.push(whole_file(&out.join("summary.json"), result.summary.to_json().as_bytes())?);
+    outputs.push(whole_file(
+        &out.join(wallfollow_runlog::files::WORLD),
+        world_json(s, Source::Simulation).as_bytes(),
+    )?);
     if opts.plots {
         let (svg, png) = render_trajectory_plots(s, &result)?;
         outputs.push(whole_file(&out.join("trajectory.svg"), svg.as_bytes())?);
@@ -721,8 +754,8 @@ fn render_trajectory_plots(s: &Scenario, result: &RunResult) -> Result<(String, 
     Ok((svg, png))
 }
 
-/// Runs a scenario and writes DIR/summary.json, DIR/trajectory.csv,
-/// DIR/detections.csv, DIR/trajectory.svg and DIR/trajectory.png.
+/// Runs a scenario and writes DIR/summary.json, DIR/world.json, DIR/trajectory.csv,
+/// DIR/detections.csv, DIR/ir.csv, DIR/trajectory.svg and DIR/trajectory.png.
 pub fn run_to_dir(s: &Scenario, out: &Path, opts: RunOptions) -> Result<RunResult, RunError> {
     run_to_dir_until(s, out, opts, &AtomicBool::new(false))
 }
@@ -757,6 +790,10 @@ pub fn run_to_dir_until(
     }
     let summary_path = out.join("summary.json");
     outputs.push(whole_file(&summary_path, result.summary.to_json().as_bytes())?);
+    outputs.push(whole_file(
+        &out.join(wallfollow_runlog::files::WORLD),
+        world_json(s, Source::Simulation).as_bytes(),
+    )?);
     if opts.plots {
         if let Some(e) = stopped() {
             return Err(e);
@@ -777,9 +814,9 @@ pub fn run_to_dir_until(
     // describes one run
     let skipped: &[&str] = match (opts.logs, opts.plots) {
         (true, true) => &[],
-        (false, true) => &["trajectory.csv", "detections.csv"],
+        (false, true) => &["trajectory.csv", "detections.csv", "ir.csv"],
         (true, false) => &["trajectory.svg", "trajectory.png"],
-        (false, false) => &["trajectory.csv", "detections.csv", "trajectory.svg", "trajectory.png"],
+        (false, false) => &["trajectory.csv", "detections.csv", "ir.csv", "trajectory.svg", "trajectory.png"],
     };
     for name in skipped {
         let stale = out.join(name);
@@ -788,6 +825,76 @@ pub fn run_to_dir_until(
         }
     }
     Ok(result)
+}
+
+/// A robot's colour: the scenario's, or the plots' default for its index.
+pub fn robot_color(s: &Scenario, i: usize) -> [u8; 3] {
+    s.robots[i].color.unwrap_or_else(|| {
+        let c = plot::default_color(i);
+        [c.0, c.1, c.2]
+    })
+}
+
+/// world.json of a run of `s` ([`wallfollow_runlog::World`]): the scenario as a
+/// reader of the run directory needs it, walls, robots and IR ring resolved.
+pub fn world_file(s: &Scenario, source: Source) -> World {
+    use crate::scenario::ControllerSpec;
+    let walls = s
+        .world
+        .walls
+        .iter()
+        .map(|w| wallfollow_runlog::Wall::new(w.points.iter().map(|p| [p.x, p.y]).collect(), w.closed))
+        .collect();
+    let robots = s
+        .world
+        .robots
+        .iter()
+        .zip(&s.robots)
+        .enumerate()
+        .map(|(i, (spec, r))| {
+            let follower = match &r.controller {
+                ControllerSpec::Track(f) => Some(f.follower()),
+                _ => None,
+            };
+            wallfollow_runlog::Robot {
+                name: r.name.clone(),
+                color: robot_color(s, i),
+                radius_m: spec.body.radius_m,
+                start: [spec.pose.x, spec.pose.y, spec.pose.theta],
+                controller: r.controller.kind().to_owned(),
+                target: follower.and_then(|f| s.robots.get(f.target as usize)).map(|t| t.name.clone()),
+                ir_threshold: follower.map(|f| f.avoid.ir_threshold),
+            }
+        })
+        .collect();
+    let ir = &s.world.ir;
+    World {
+        format: WORLD_FORMAT,
+        wallfollow_version: env!("CARGO_PKG_VERSION").to_owned(),
+        scenario: s.name.clone(),
+        description: s.description.clone(),
+        source,
+        seed: s.world.seed,
+        dt_s: s.world.dt_s,
+        duration_s: s.duration_s,
+        walls,
+        robots,
+        ir: IrRing {
+            positions_m: ir.positions.map(|p| [p.x, p.y]),
+            angles_rad: ir.angles_rad,
+            // the 12-bit ADC
+            max_raw: 4095,
+        },
+        rab_range_m: if s.world.rab.enabled { s.world.rab.range_m } else { 0.0 },
+    }
+}
+
+/// world.json's text: pretty-printed JSON with a final newline.
+pub fn world_json(s: &Scenario, source: Source) -> String {
+    // numbers and strings: serialising cannot fail
+    let mut text = serde_json::to_string_pretty(&world_file(s, source)).expect("world.json serialises");
+    text.push('\n');
+    text
 }
 
 /// `bytes` in a temporary file for `path`, to be committed.

@@ -7,9 +7,16 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-/// The five files a full run writes.
-pub const OUTPUTS: [&str; 5] =
-    ["summary.json", "trajectory.csv", "detections.csv", "trajectory.svg", "trajectory.png"];
+/// The seven files a full run writes.
+pub const OUTPUTS: [&str; 7] = [
+    "summary.json",
+    "world.json",
+    "trajectory.csv",
+    "detections.csv",
+    "ir.csv",
+    "trajectory.svg",
+    "trajectory.png",
+];
 
 /// Runs `wallfollow` with `args`.
 pub fn wallfollow<I, S>(args: I) -> Output

@@ -1,4 +1,4 @@
-//! A successful run writes the five outputs, in the documented formats, and
+//! A successful run writes the seven outputs, in the documented formats, and
 //! nothing else.
 
 use crate::common::{OUTPUTS, TempDir, read, read_string, run_ok, shipped, snapshot, stdout};
@@ -14,13 +14,13 @@ const LEADER_METRICS: [&str; 7] = [
 ];
 
 #[test]
-fn fig4_run_writes_the_five_outputs() {
+fn fig4_run_writes_the_seven_outputs() {
     let tmp = TempDir::new("fig4");
     let out = tmp.join("out/nested");
     let o = run_ok(&shipped("paper-fig4.toml"), &out, &["--set", "experiment.duration_s=5"]);
     assert!(stdout(&o).contains("summary.json"), "stdout: {}", stdout(&o));
 
-    // Exactly the five files: no staging directory or other leftovers.
+    // Exactly the seven files: no staging directory or other leftovers.
     let files = snapshot(&out);
     let mut expected: Vec<String> = OUTPUTS.iter().map(|s| s.to_string()).collect();
     expected.sort();
@@ -65,6 +65,27 @@ fn fig4_run_writes_the_five_outputs() {
         }
     }
 
+    // ir.csv: one row per trajectory row, the largest of its eight values ir_max.
+    let mut ir = csv::Reader::from_path(out.join("ir.csv")).expect("ir.csv");
+    let ir_header: Vec<String> = ir.headers().expect("ir.csv header").iter().map(String::from).collect();
+    assert_eq!(ir_header, ["t", "robot", "ir0", "ir1", "ir2", "ir3", "ir4", "ir5", "ir6", "ir7"]);
+    let ir_rows: Vec<csv::StringRecord> = ir.records().collect::<Result<_, _>>().expect("ir.csv rows");
+    assert_eq!(ir_rows.len(), rows.len(), "one ir.csv row per trajectory row");
+    let ir_max = header.iter().position(|h| h == "ir_max").expect("ir_max column");
+    for (i, r) in ir_rows.iter().zip(&rows) {
+        assert_eq!((&i[0], &i[1]), (&r[0], &r[1]), "same time and robot");
+        let max = i.iter().skip(2).map(|v| v.parse::<u16>().expect("raw IR value")).max();
+        assert_eq!(max.map(|m| m.to_string()).as_deref(), Some(&r[ir_max]), "{i:?} against {r:?}");
+    }
+
+    // world.json: the scenario resolved for readers of the directory.
+    let world: serde_json::Value =
+        serde_json::from_str(&read_string(&out.join("world.json"))).expect("world.json is not JSON");
+    assert_eq!(world["scenario"], "paper-fig4");
+    assert_eq!(world["source"], "simulation");
+    assert_eq!(world["robots"][0]["name"], "leader");
+    assert!(world["walls"][0]["segments"].as_array().is_some_and(|s| !s.is_empty()), "{world}");
+
     // detections.csv has a header; plots have their formats' signatures.
     let det = read_string(&out.join("detections.csv"));
     assert!(det.starts_with("t,robot,"), "detections.csv header: {:?}", det.lines().next());
@@ -80,10 +101,10 @@ fn no_plots_and_no_logs_skip_their_files() {
     let a = tmp.join("a");
     run_ok(&fig4, &a, &["--set", "experiment.duration_s=1", "--no-plots"]);
     let got: Vec<String> = crate::common::names(&snapshot(&a));
-    assert_eq!(got, ["detections.csv", "summary.json", "trajectory.csv"]);
+    assert_eq!(got, ["detections.csv", "ir.csv", "summary.json", "trajectory.csv", "world.json"]);
     let b = tmp.join("b");
     run_ok(&fig4, &b, &["--set", "experiment.duration_s=1", "--no-logs", "--no-plots"]);
-    assert_eq!(crate::common::names(&snapshot(&b)), ["summary.json"]);
+    assert_eq!(crate::common::names(&snapshot(&b)), ["summary.json", "world.json"]);
     assert_eq!(read(&a.join("summary.json")), read(&b.join("summary.json")), "logs do not change metrics");
 }
 

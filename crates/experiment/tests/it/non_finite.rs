@@ -77,8 +77,10 @@ fn the_output_estimate_is_close_to_the_logs_written() {
         let size = |f: &str| fs::metadata(dir.join(f)).unwrap().len() as f64;
         let traj = e.trajectory_bytes as f64 / size("trajectory.csv");
         let det = e.detections_bytes as f64 / size("detections.csv");
+        let ir = e.ir_bytes as f64 / size("ir.csv");
         assert!((1.0..1.4).contains(&traj), "{name}: trajectory estimate / actual = {traj}");
         assert!((0.7..2.5).contains(&det), "{name}: detections estimate / actual = {det}");
+        assert!((1.0..1.6).contains(&ir), "{name}: ir estimate / actual = {ir}");
     }
     let _ = fs::remove_dir_all(&dir);
 }

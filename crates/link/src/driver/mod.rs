@@ -243,6 +243,8 @@ struct TrajRow {
     left_rad_s: f64,
     right_rad_s: f64,
     ir_max: u16,
+    /// The sensor packet's eight IR values (ir.csv); `None` without a fresh packet.
+    ir: Option<[u16; 8]>,
     steered_sender: Option<u32>,
 }
 
@@ -321,7 +323,7 @@ pub struct DriveResult {
 
 /// Runs the scenario on the robots at `urls` (from [`plan`], scenario order) for
 /// its duration or until `stop` is set, then writes DIR/trajectory.csv,
-/// DIR/detections.csv, DIR/link.csv and DIR/summary.json.
+/// DIR/detections.csv, DIR/ir.csv, DIR/link.csv, DIR/summary.json and DIR/world.json.
 pub fn drive(
     s: &Scenario,
     urls: &[LinkUrl],
@@ -483,6 +485,7 @@ fn robot_loop(
                     left_rad_s: 0.0,
                     right_rad_s: 0.0,
                     ir_max: 0,
+                    ir: None,
                     steered_sender: None,
                 });
                 let status = match fault {
@@ -613,6 +616,7 @@ fn step_once(
         left_rad_s: task.units.steps_s_to_rad_s(left),
         right_rad_s: task.units.steps_s_to_rad_s(right),
         ir_max: sensed.packet.prox.iter().copied().max().unwrap_or(0),
+        ir: Some(sensed.packet.prox),
         steered_sender: steered.map(|i| rab[i].sender),
     });
     (left, right)

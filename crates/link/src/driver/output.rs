@@ -1,15 +1,16 @@
 //! The files `wallfollow robot` writes: trajectory.csv and detections.csv with
 //! `wallfollow run`'s columns (poses from wheel odometry; what only ground truth
-//! knows left empty), link.csv (one row per robot per period) and summary.json
-//! (what can be computed without ground truth). Each is written whole to a
-//! temporary file and moved into place.
+//! knows left empty), ir.csv (the eight IR values of every sensor packet),
+//! link.csv (one row per robot per period), summary.json (what can be computed
+//! without ground truth) and world.json (the scenario resolved, source `robot`).
+//! Each is written whole to a temporary file and moved into place.
 
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
-use wallfollow_experiment::run::{DETECTIONS_COLUMNS, TRAJECTORY_COLUMNS};
+use wallfollow_experiment::run::{DETECTIONS_COLUMNS, IR_COLUMNS, TRAJECTORY_COLUMNS, world_json};
 use wallfollow_experiment::scenario::Scenario;
 use wallfollow_fsio::AtomicFile;
 
@@ -108,7 +109,7 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
     sorted[i.min(sorted.len() - 1)]
 }
 
-/// Writes the four files and returns the summary.
+/// Writes the six files and returns the summary.
 pub(super) fn write(
     s: &Scenario,
     urls: &[LinkUrl],
@@ -122,6 +123,8 @@ pub(super) fn write(
     let traj_path = out.join("trajectory.csv");
     let det_path = out.join("detections.csv");
     let link_path = out.join("link.csv");
+    let ir_path = out.join("ir.csv");
+    let mut ir = csv_writer(&ir_path)?;
     let mut traj = csv_writer(&traj_path)?;
     let mut det = csv_writer(&det_path)?;
     let mut link = csv_writer(&link_path)?;
@@ -132,6 +135,7 @@ pub(super) fn write(
     traj.write_record(TRAJECTORY_COLUMNS).map_err(e(&traj_path))?;
     det.write_record(DETECTIONS_COLUMNS).map_err(e(&det_path))?;
     link.write_record(LINK_COLUMNS).map_err(e(&link_path))?;
+    ir.write_record(IR_COLUMNS).map_err(e(&ir_path))?;
     let mut robots = BTreeMap::new();
     for (i, run) in runs.iter().enumerate() {
         let name = names[i].as_str();
@@ -152,6 +156,11 @@ pub(super) fn write(
                 "",
             ])
             .map_err(e(&traj_path))?;
+            if let Some(v) = r.ir {
+                let mut row = vec![format!("{:.3}", r.t), name.to_owned()];
+                row.extend(v.iter().map(u16::to_string));
+                ir.write_record(&row).map_err(e(&ir_path))?;
+            }
         }
         for d in &run.dets {
             det.write_record([
@@ -239,7 +248,17 @@ pub(super) fn write(
     text.push('\n');
     let mut sf = AtomicFile::create(&summary_path).map_err(io(&summary_path))?;
     sf.write_all(text.as_bytes()).map_err(io(&summary_path))?;
-    let files = [finish(traj, &traj_path)?, finish(det, &det_path)?, finish(link, &link_path)?, sf];
+    let world_path = out.join("world.json");
+    let mut wf = AtomicFile::create(&world_path).map_err(io(&world_path))?;
+    wf.write_all(world_json(s, wallfollow_runlog::Source::Robot).as_bytes()).map_err(io(&world_path))?;
+    let files = [
+        finish(traj, &traj_path)?,
+        finish(det, &det_path)?,
+        finish(ir, &ir_path)?,
+        finish(link, &link_path)?,
+        sf,
+        wf,
+    ];
     for f in files {
         let p = f.path().to_path_buf();
         f.commit().map_err(io(&p))?;

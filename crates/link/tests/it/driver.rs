@@ -126,6 +126,20 @@ fn lockstep_run_over_sercom_and_wifi_writes_every_file_and_stops_the_robots() {
     assert!(link.lines().skip(1).all(|l| l.ends_with(",0,ok")), "{link}");
     let summary: serde_json::Value = serde_json::from_str(&read(&out, "summary.json")).unwrap();
     assert_eq!(summary["robots"]["leader"]["controller"], "wall_follow");
+    // ir.csv: one row per period with a packet, its largest value trajectory.csv's ir_max
+    let ir = read(&out, "ir.csv");
+    assert!(ir.starts_with("t,robot,ir0,ir1,ir2,ir3,ir4,ir5,ir6,ir7\n"), "{ir}");
+    assert_eq!(ir.lines().count(), 1 + 20);
+    for (i, t) in ir.lines().skip(1).zip(traj.lines().skip(1)) {
+        let i: Vec<&str> = i.split(',').collect();
+        let t: Vec<&str> = t.split(',').collect();
+        assert_eq!(i[..2], t[..2], "same time and robot");
+        let max = i[2..].iter().map(|v| v.parse::<u16>().unwrap()).max().unwrap();
+        assert_eq!(max.to_string(), t[10], "ir_max of {i:?}");
+    }
+    let world: serde_json::Value = serde_json::from_str(&read(&out, "world.json")).unwrap();
+    assert_eq!(world["source"], "robot");
+    assert_eq!(world["robots"][0]["name"], "leader");
 }
 
 /// The time from the last good reply the mock sent to the first zero-speed
