@@ -1,0 +1,278 @@
+//! End to end (issue #17, item 5): `wallfollow fake-epuck` serves simulated
+//! e-puck2 robots over ptys (advanced sercom, the R&B board through its register
+//! file) or TCP (the WiFi protocol), and `wallfollow robot` drives them, both the
+//! real binaries. The assertions are on the fake's ground truth (summary.json,
+//! commands.csv) and on the driver's link log, and on behaviour (contacts, error
+//! bounds), not on bytes.
+
+use std::io::{BufRead, BufReader, Lines};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdout, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use crate::common::{TempDir, assert_success, read_string, shipped, wallfollow};
+
+/// A `wallfollow fake-epuck` process that said where it listens.
+pub struct Fake {
+    child: Child,
+    lines: Lines<BufReader<ChildStdout>>,
+    /// (robot, URL) from its `NAME listening on URL` lines.
+    pub urls: Vec<(String, String)>,
+}
+
+impl Fake {
+    /// Starts `fake-epuck SCENARIO --robot R ... EXTRA... --out OUT` and reads one
+    /// `NAME listening on URL` line per robot.
+    pub fn start(scenario: &Path, robots: &[&str], extra: &[&str], out: &Path) -> Self {
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_wallfollow"));
+        cmd.arg("fake-epuck").arg(scenario);
+        for r in robots {
+            cmd.args(["--robot", r]);
+        }
+        let mut child = cmd
+            .args(extra)
+            .arg("--out")
+            .arg(out)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("cannot start fake-epuck");
+        let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+        let mut urls = Vec::new();
+        for r in robots {
+            let name = r.split('=').next().unwrap();
+            let line =
+                lines.next().unwrap_or_else(|| panic!("fake-epuck ended before {name} listened")).unwrap();
+            let url = line
+                .strip_prefix(&format!("{name} listening on "))
+                .unwrap_or_else(|| panic!("not a listening line for {name}: {line:?}"));
+            urls.push((name.to_owned(), url.to_owned()));
+        }
+        Self { child, lines, urls }
+    }
+
+    /// The URL robot `name` is served on.
+    pub fn url(&self, name: &str) -> &str {
+        &self.urls.iter().find(|(n, _)| n == name).unwrap().1
+    }
+
+    /// `--connect NAME=URL` for every served robot.
+    pub fn connect_args(&self) -> Vec<String> {
+        self.urls.iter().flat_map(|(n, u)| ["--connect".to_owned(), format!("{n}={u}")]).collect()
+    }
+
+    /// Waits (at most `limit`) for it to end by itself; its exit status and the
+    /// rest of its stdout.
+    pub fn wait(mut self, limit: Duration) -> (ExitStatus, Vec<String>) {
+        let until = Instant::now() + limit;
+        loop {
+            if let Some(status) = self.child.try_wait().unwrap() {
+                let rest = self.lines.map_while(Result::ok).collect();
+                return (status, rest);
+            }
+            if Instant::now() > until {
+                let _ = self.child.kill();
+                let _ = self.child.wait();
+                panic!("fake-epuck did not end within {limit:?}");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// SIGTERM, then [`Fake::wait`].
+    pub fn terminate(self, limit: Duration) -> (ExitStatus, Vec<String>) {
+        let killed = Command::new("kill").args(["-TERM", &self.child.id().to_string()]).status().unwrap();
+        assert!(killed.success());
+        self.wait(limit)
+    }
+}
+
+pub fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&read_string(path)).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// A robot's metric from a summary.json.
+#[track_caller]
+pub fn metric(summary: &serde_json::Value, robot: &str, key: &str) -> f64 {
+    summary["robots"][robot][key].as_f64().unwrap_or_else(|| panic!("{robot}.{key} missing: {summary}"))
+}
+
+/// The rows of a CSV file as column name -> value maps.
+pub fn csv_rows(path: &Path) -> Vec<std::collections::BTreeMap<String, String>> {
+    let mut r = csv::Reader::from_path(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let head: Vec<String> = r.headers().unwrap().iter().map(str::to_owned).collect();
+    r.records()
+        .map(|rec| head.iter().cloned().zip(rec.unwrap().iter().map(str::to_owned)).collect())
+        .collect()
+}
+
+/// `wallfollow robot SCENARIO --set experiment.duration_s=D --connect ... ARGS --out OUT`.
+fn robot(scenario: &Path, duration_s: &str, fake: &Fake, extra: &[&str], out: &Path) -> std::process::Output {
+    let mut args: Vec<String> = vec![
+        "robot".into(),
+        scenario.display().to_string(),
+        "--set".into(),
+        format!("experiment.duration_s={duration_s}"),
+    ];
+    args.extend(fake.connect_args());
+    args.extend(extra.iter().map(|s| (*s).to_owned()));
+    args.extend(["--out".into(), out.display().to_string()]);
+    wallfollow(&args)
+}
+
+/// The last speed command each robot received, from the fake's commands.csv.
+fn last_commands(out: &Path) -> std::collections::BTreeMap<String, (i64, i64)> {
+    let mut last = std::collections::BTreeMap::new();
+    for row in csv_rows(&out.join("commands.csv")) {
+        let speeds = (row["left_steps_s"].parse().unwrap(), row["right_steps_s"].parse().unwrap());
+        last.insert(row["robot"].clone(), speeds);
+    }
+    last
+}
+
+fn dirs(tmp: &TempDir) -> (PathBuf, PathBuf) {
+    (tmp.join("fake"), tmp.join("robot"))
+}
+
+#[test]
+fn paper_fig5_over_two_ptys_in_lockstep_shows_the_papers_behaviour() {
+    let tmp = TempDir::new("e2e-fig5");
+    let (fake_out, robot_out) = dirs(&tmp);
+    let fig5 = shipped("paper-fig5.toml");
+    let fake = Fake::start(
+        &fig5,
+        &["leader=pty", "follower=pty"],
+        &["--set", "experiment.duration_s=30", "--lockstep", "--no-plots"],
+        &fake_out,
+    );
+    for name in ["leader", "follower"] {
+        let url = fake.url(name);
+        let n = url.strip_prefix("serial:///dev/pts/").unwrap_or_else(|| panic!("{url}"));
+        assert!(n.parse::<u32>().is_ok(), "{url}");
+    }
+    let o = robot(&fig5, "30", &fake, &["--lockstep"], &robot_out);
+    assert_success(&o, "robot over two ptys");
+    // the fake's world ends with the driver's last period
+    let (status, rest) = fake.wait(Duration::from_secs(20));
+    assert!(status.success(), "{status:?} {rest:?}");
+    assert!(rest.iter().any(|l| l.contains("938 steps")), "{rest:?}");
+
+    // ground truth: the paper's behaviour, within the bounds `run` meets
+    // (crates/experiment/tests/it/paper.rs and wire.rs)
+    let truth = json(&fake_out.join("summary.json"));
+    assert_eq!(truth["steps"], 938, "{truth}");
+    for robot in ["leader", "follower"] {
+        assert_eq!(metric(&truth, robot, "contacts"), 0.0, "{robot} touched a wall");
+    }
+    let m = |k: &str| metric(&truth, "leader", k);
+    assert!(m("wall_distance_error_max_m") <= 0.025, "{}", m("wall_distance_error_max_m"));
+    assert!(m("straight_wall_distance_error_rms_m") <= 0.005, "{}", m("straight_wall_distance_error_rms_m"));
+    assert!(m("laps") > 0.4, "the leader went round: {}", m("laps"));
+    let f = |k: &str| metric(&truth, "follower", k);
+    assert!(f("target_lost_fraction") < 0.02, "{}", f("target_lost_fraction"));
+    assert!(f("spacing_error_rms_m") < 0.06, "{}", f("spacing_error_rms_m"));
+    assert!((f("laps") - m("laps")).abs() < 0.1, "follower laps {} vs leader {}", f("laps"), m("laps"));
+    // both robots were driven over their links, and told to stop at the end
+    for row in csv_rows(&fake_out.join("trajectory.csv")) {
+        assert_eq!(row["mode"], "link", "{row:?}");
+    }
+    for (robot, speeds) in last_commands(&fake_out) {
+        assert_eq!(speeds, (0, 0), "{robot}'s last command");
+    }
+    // the driver: every period had its fresh packet, the board was read
+    let drove = json(&robot_out.join("summary.json"));
+    for robot in ["leader", "follower"] {
+        assert_eq!(metric(&drove, robot, "periods"), 938.0, "{robot}");
+        assert_eq!(metric(&drove, robot, "good_periods"), 938.0, "{robot}");
+        assert_eq!(metric(&drove, robot, "stops"), 0.0, "{robot}");
+        assert!(metric(&drove, robot, "detections") > 900.0, "{robot}: {drove}");
+    }
+    // the follower tracked the leader's R&B signal most of the time
+    let tracking = drove["robots"]["follower"]["mode_fraction"]["tracking"].as_f64().unwrap();
+    assert!(tracking > 0.9, "{tracking}");
+}
+
+#[test]
+fn the_ir_wall_follower_over_tcp_in_lockstep_follows_the_wall() {
+    let tmp = TempDir::new("e2e-ir");
+    let (fake_out, robot_out) = dirs(&tmp);
+    let ir = shipped("ir-leader.toml");
+    let fake = Fake::start(
+        &ir,
+        &["leader=tcp://127.0.0.1:0"],
+        &["--set", "experiment.duration_s=30", "--lockstep", "--no-plots"],
+        &fake_out,
+    );
+    let url = fake.url("leader").to_owned();
+    let port = url.strip_prefix("tcp://127.0.0.1:").unwrap_or_else(|| panic!("{url}"));
+    assert!(port.parse::<u16>().unwrap() > 0, "{url}");
+    let o = robot(&ir, "30", &fake, &["--lockstep"], &robot_out);
+    assert_success(&o, "robot over TCP");
+    let (status, rest) = fake.wait(Duration::from_secs(20));
+    assert!(status.success(), "{status:?} {rest:?}");
+
+    let truth = json(&fake_out.join("summary.json"));
+    assert_eq!(truth["steps"], 938, "{truth}");
+    let m = |k: &str| metric(&truth, "leader", k);
+    // crates/experiment/tests/it/ir_leader.rs: no contact, never nearer the wall
+    // than half its set point, within Fig. 4's error bound
+    assert_eq!(m("contacts"), 0.0);
+    assert!(m("min_clearance_m") >= 0.015, "{}", m("min_clearance_m"));
+    assert!(m("wall_distance_error_max_m") <= 0.025, "{}", m("wall_distance_error_max_m"));
+    assert!(m("laps") > 0.4, "{}", m("laps"));
+    assert_eq!(last_commands(&fake_out)["leader"], (0, 0));
+    let drove = json(&robot_out.join("summary.json"));
+    assert_eq!(drove["robots"]["leader"]["link"], url.as_str());
+    assert_eq!(metric(&drove, "leader", "good_periods"), 938.0);
+    let link = csv_rows(&robot_out.join("link.csv"));
+    assert_eq!(link.len(), 938);
+    assert!(link.iter().all(|r| r["status"] == "ok"), "every period got a fresh packet");
+}
+
+#[test]
+fn a_real_time_run_over_ptys_keeps_the_period_and_ends_with_zero_speeds() {
+    let tmp = TempDir::new("e2e-rt");
+    let (fake_out, robot_out) = dirs(&tmp);
+    let fig5 = shipped("paper-fig5.toml");
+    // the fake's clock starts before the driver connects: give it room, then stop it
+    let fake = Fake::start(
+        &fig5,
+        &["leader=pty", "follower=pty"],
+        &["--set", "experiment.duration_s=30", "--no-plots"],
+        &fake_out,
+    );
+    let t = Instant::now();
+    let o = robot(&fig5, "3", &fake, &[], &robot_out);
+    let took = t.elapsed();
+    assert_success(&o, "real-time robot over two ptys");
+    let (status, rest) = fake.terminate(Duration::from_secs(20));
+    assert!(status.success(), "{status:?} {rest:?}");
+    assert!(took >= Duration::from_millis(2900) && took < Duration::from_secs(8), "{took:?}");
+
+    let link = csv_rows(&robot_out.join("link.csv"));
+    for robot in ["leader", "follower"] {
+        let rows: Vec<_> = link.iter().filter(|r| r["robot"] == robot).collect();
+        assert_eq!(rows.len(), 94, "{robot}: 3 s at 32 ms");
+        let late = rows.iter().filter(|r| r["late"] == "1").count();
+        eprintln!("real time, {robot}: {late} late periods of {}", rows.len());
+        // the target (< 1 %) is measured on 30 s in docs/robots.md; a loaded
+        // 2-core CI machine may miss a few periods
+        assert!(late * 10 <= rows.len(), "{robot}: {late} late of {}", rows.len());
+        assert!(rows.iter().all(|r| r["status"] == "ok"), "{robot}: a fault in a clean run");
+    }
+    // the robots were driven, and the last thing each was told was to stop
+    let cmds = csv_rows(&fake_out.join("commands.csv"));
+    for robot in ["leader", "follower"] {
+        assert!(
+            cmds.iter().any(|r| r["robot"] == robot && r["left_steps_s"] != "0"),
+            "{robot} was never driven"
+        );
+    }
+    for (robot, speeds) in last_commands(&fake_out) {
+        assert_eq!(speeds, (0, 0), "{robot}'s last command");
+    }
+    let truth = json(&fake_out.join("summary.json"));
+    for robot in ["leader", "follower"] {
+        assert_eq!(metric(&truth, robot, "contacts"), 0.0, "{robot}");
+    }
+}
