@@ -20,7 +20,7 @@ use wallfollow_experiment::run::{RunError, RunOptions, run_to_dir_until};
 use wallfollow_experiment::scenario::{self, ScenarioError};
 use wallfollow_experiment::{ErrorKind, OneLine};
 use wallfollow_link::driver::{self, Connect, DriveError, DriveOptions};
-use wallfollow_link::fake::{FakeError, FakeOptions, run_fake};
+use wallfollow_link::fake::{FakeError, FakeOptions, FaultSpec, FaultSpecError, run_fake};
 use wallfollow_link::transport::{LinkUrl, UrlError};
 
 mod progress;
@@ -171,6 +171,17 @@ enum Command {
         /// Skip trajectory.svg and trajectory.png.
         #[arg(long)]
         no_plots: bool,
+        /// A fault to commit on robot NAME's link, for testing a driver: SPEC is
+        /// `KIND[:MS][@T[+D]]`, from world time T s (0 if not given) for D s of wall
+        /// time (without +D: one reply for garbage and truncate, the rest of the
+        /// run for the others). KIND: `stall` (commands executed, no replies),
+        /// `drop` (link gone both ways; TCP closed and refused), `deaf` (input left
+        /// unread, no replies), `garbage` (junk with/instead of a reply), `truncate`
+        /// (half a reply), `delay:MS` (replies MS ms late, in order). Every fault
+        /// that started is a row of DIR/faults.csv (with the time of the last good
+        /// sensor reply before it). Repeatable. See docs/robots.md.
+        #[arg(long = "fault", value_name = "NAME=SPEC")]
+        faults: Vec<String>,
     },
     /// Check a scenario (with overrides) without running it.
     Validate {
@@ -539,7 +550,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Robot { scenario, connect, out, set, lockstep, reconnect_s } => {
             robot_command(&scenario, &connect, &out, &set, DriveOptions { lockstep, reconnect_s })
         }
-        Command::FakeEpuck { scenario, robots, out, lockstep, seed, set, no_plots } => {
+        Command::FakeEpuck { scenario, robots, out, lockstep, seed, set, no_plots, faults } => {
             let set = scenario::parse_overrides(&scenario, &set)?;
             let s = scenario::load(&scenario, &set, seed)?;
             let mut links = Vec::new();
@@ -552,7 +563,19 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     .map_err(|e: UrlError| FakeError::BadUrl { name: name.to_owned(), why: e.to_string() })?;
                 links.push((name.to_owned(), url));
             }
-            let opts = FakeOptions { robots: links, lockstep, plots: !no_plots };
+            let mut fault_specs = Vec::new();
+            for f in &faults {
+                let (name, spec) = f.split_once('=').ok_or_else(|| FakeError::BadFault {
+                    name: f.clone(),
+                    why: "expected NAME=SPEC".into(),
+                })?;
+                let spec: FaultSpec = spec.parse().map_err(|e: FaultSpecError| FakeError::BadFault {
+                    name: name.to_owned(),
+                    why: e.to_string(),
+                })?;
+                fault_specs.push((name.to_owned(), spec));
+            }
+            let opts = FakeOptions { robots: links, lockstep, plots: !no_plots, faults: fault_specs };
             let stop = stop_on_signals().context("cannot install the SIGINT/SIGTERM handlers")?;
             let report = run_fake(&s, &opts, &out, stop, |name, url| {
                 use std::io::Write;

@@ -86,6 +86,12 @@ pub trait Transport: Read + Write + Send {
     /// Makes reads give up after `timeout` (`None`: block). A read that times out
     /// returns `ErrorKind::WouldBlock` or `TimedOut` (TCP) or 0 bytes (serial).
     fn set_read_timeout(&mut self, timeout: Option<Duration>) -> io::Result<()>;
+    /// Makes each write give up after `timeout` (`None`: block) when the other
+    /// side does not take the bytes (a full tty buffer or socket window: a robot
+    /// that stopped reading). A write that times out returns
+    /// `ErrorKind::WouldBlock` or `TimedOut` and may have written part of its
+    /// bytes.
+    fn set_write_timeout(&mut self, timeout: Option<Duration>) -> io::Result<()>;
     /// A second handle on the same pipe (for a reader thread).
     fn try_clone_box(&self) -> io::Result<Box<dyn Transport>>;
 }
@@ -94,24 +100,37 @@ impl Transport for TcpStream {
     fn set_read_timeout(&mut self, timeout: Option<Duration>) -> io::Result<()> {
         TcpStream::set_read_timeout(self, timeout)
     }
+    fn set_write_timeout(&mut self, timeout: Option<Duration>) -> io::Result<()> {
+        TcpStream::set_write_timeout(self, timeout)
+    }
     fn try_clone_box(&self) -> io::Result<Box<dyn Transport>> {
         Ok(Box::new(self.try_clone()?))
     }
 }
 
 /// A tty in raw mode (no echo, no line editing, no CR/LF translation).
+///
+/// Reads go through a blocking descriptor (with the tty's own timeout, VTIME);
+/// writes through a second, non-blocking one on the same tty, so that a write to
+/// a robot that stopped reading (its tty buffer full) can give up at a deadline
+/// instead of blocking the writer for ever ([`Transport::set_write_timeout`]).
 #[derive(Debug)]
 pub struct Serial {
     file: File,
+    writer: File,
+    write_timeout: Option<Duration>,
 }
 
 impl Serial {
     /// Opens `path` read-write and puts it in raw mode at 115200 baud (ignored by
-    /// rfcomm and pseudo-terminals).
+    /// rfcomm and pseudo-terminals). Writes block until a write timeout is set.
     pub fn open(path: &Path) -> io::Result<Self> {
+        use std::os::unix::fs::OpenOptionsExt;
         let file = OpenOptions::new().read(true).write(true).open(path)?;
         make_raw(&file, Some(115_200))?;
-        Ok(Self { file })
+        let flags = rustix::fs::OFlags::NONBLOCK | rustix::fs::OFlags::NOCTTY;
+        let writer = OpenOptions::new().write(true).custom_flags(flags.bits() as i32).open(path)?;
+        Ok(Self { file, writer, write_timeout: None })
     }
 }
 
@@ -136,11 +155,42 @@ impl Read for Serial {
 }
 
 impl Write for Serial {
+    /// Writes what the tty takes now; when it takes nothing (its buffer is full),
+    /// waits for room, at most the write timeout (then `ErrorKind::TimedOut`).
     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        self.file.write(buf)
+        use rustix::event::{PollFd, PollFlags, Timespec, poll};
+        let deadline = self.write_timeout.map(|t| std::time::Instant::now() + t);
+        loop {
+            match (&self.writer).write(buf) {
+                Err(e) if e.kind() == io::ErrorKind::WouldBlock => {
+                    let left = match deadline {
+                        None => None,
+                        Some(d) => {
+                            let left = d.saturating_duration_since(std::time::Instant::now());
+                            if left.is_zero() {
+                                return Err(io::Error::new(
+                                    io::ErrorKind::TimedOut,
+                                    "the tty took no bytes in time (is the robot still reading?)",
+                                ));
+                            }
+                            Some(left)
+                        }
+                    };
+                    let ts =
+                        left.map(|d| Timespec { tv_sec: d.as_secs() as _, tv_nsec: d.subsec_nanos().into() });
+                    let mut fds = [PollFd::new(&self.writer, PollFlags::OUT)];
+                    match poll(&mut fds, ts.as_ref()) {
+                        Ok(_) | Err(rustix::io::Errno::INTR) => {}
+                        Err(e) => return Err(e.into()),
+                    }
+                }
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                r => return r,
+            }
+        }
     }
     fn flush(&mut self) -> io::Result<()> {
-        self.file.flush()
+        self.writer.flush()
     }
 }
 
@@ -163,8 +213,16 @@ impl Transport for Serial {
         termios::tcsetattr(&self.file, OptionalActions::Now, &t)?;
         Ok(())
     }
+    fn set_write_timeout(&mut self, timeout: Option<Duration>) -> io::Result<()> {
+        self.write_timeout = timeout;
+        Ok(())
+    }
     fn try_clone_box(&self) -> io::Result<Box<dyn Transport>> {
-        Ok(Box::new(Serial { file: self.file.try_clone()? }))
+        Ok(Box::new(Serial {
+            file: self.file.try_clone()?,
+            writer: self.writer.try_clone()?,
+            write_timeout: self.write_timeout,
+        }))
     }
 }
 
@@ -229,6 +287,34 @@ mod tests {
         for bad in ["udp://x", "tcp://:5", "tcp://h:99999", "serial://dev/x", ""] {
             assert!(bad.parse::<LinkUrl>().is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn a_write_to_a_tty_nobody_reads_gives_up_at_its_timeout() {
+        // the pty's master is never read: its buffer fills, then writes wait
+        let p = Pty::open().unwrap();
+        let mut client = Serial::open(&p.path).unwrap();
+        client.set_write_timeout(Some(Duration::from_millis(50))).unwrap();
+        let chunk = [0u8; 1024];
+        let mut total = 0usize;
+        let err = loop {
+            match client.write(&chunk) {
+                Ok(n) => total += n,
+                Err(e) => break e,
+            }
+            assert!(total < 1 << 24, "the tty took {total} bytes");
+        };
+        assert_eq!(err.kind(), io::ErrorKind::TimedOut, "{err}");
+        assert!(total > 0);
+        let t = std::time::Instant::now();
+        let err = client.write_all(&chunk).unwrap_err();
+        let took = t.elapsed();
+        assert_eq!(err.kind(), io::ErrorKind::TimedOut, "{err}");
+        assert!(took >= Duration::from_millis(45) && took < Duration::from_millis(1000), "{took:?}");
+        // once the robot reads again, writes go through
+        let mut sink = vec![0u8; 1 << 16];
+        let _ = p.master.try_clone().unwrap().read(&mut sink).unwrap();
+        assert!(client.write(&[0u8]).is_ok());
     }
 
     #[test]

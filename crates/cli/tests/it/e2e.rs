@@ -276,3 +276,47 @@ fn a_real_time_run_over_ptys_keeps_the_period_and_ends_with_zero_speeds() {
         assert_eq!(metric(&truth, robot, "contacts"), 0.0, "{robot}");
     }
 }
+
+#[test]
+fn a_stalled_robot_is_stopped_within_200_ms_and_robot_exits_1_naming_it() {
+    let tmp = TempDir::new("e2e-stall");
+    let (fake_out, robot_out) = dirs(&tmp);
+    let fig5 = shipped("paper-fig5.toml");
+    let fake = Fake::start(
+        &fig5,
+        &["leader=pty", "follower=pty"],
+        &["--set", "experiment.duration_s=30", "--no-plots", "--fault", "leader=stall@1"],
+        &fake_out,
+    );
+    let o = robot(&fig5, "4", &fake, &["--reconnect-s", "0.5"], &robot_out);
+    let (status, rest) = fake.terminate(Duration::from_secs(20));
+    assert!(status.success(), "{status:?} {rest:?}");
+    let err = crate::common::stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    for want in ["robot leader", "no reply in time", "was not back after 0.5 s", "zero speeds were sent"] {
+        assert!(err.contains(want), "{err:?} should say {want:?}");
+    }
+    // the outputs cover the periods done
+    assert!(robot_out.join("summary.json").exists() && robot_out.join("link.csv").exists());
+    // measured from the fake's logs: the last good sensor reply before the stall
+    // (faults.csv) to the first zero-speed command after it (commands.csv)
+    let faults = csv_rows(&fake_out.join("faults.csv"));
+    assert_eq!(faults.len(), 1, "{faults:?}");
+    assert_eq!((faults[0]["robot"].as_str(), faults[0]["fault"].as_str()), ("leader", "stall@1"));
+    let last_good: f64 = faults[0]["last_good_s"].parse().unwrap();
+    let zero = csv_rows(&fake_out.join("commands.csv"))
+        .into_iter()
+        .filter(|r| r["robot"] == "leader")
+        .map(|r| (r["wall_s"].parse::<f64>().unwrap(), r["left_steps_s"].clone(), r["right_steps_s"].clone()))
+        .find(|(t, l, r)| *t >= last_good && l == "0" && r == "0")
+        .expect("a zero-speed command after the stall")
+        .0;
+    let latency_ms = (zero - last_good) * 1e3;
+    eprintln!("fake-epuck --fault leader=stall@1: zero speeds {latency_ms:.1} ms after the last good packet");
+    assert!(latency_ms < 200.0, "{latency_ms} ms");
+    // and the last thing either robot was told was to stop
+    for (robot, speeds) in last_commands(&fake_out) {
+        assert_eq!(speeds, (0, 0), "{robot}'s last command");
+    }
+}

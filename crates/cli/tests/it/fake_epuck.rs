@@ -44,7 +44,7 @@ fn bad_robot_arguments_are_input_errors() {
     let dir = TempDir::new("fake-bad");
     let out = dir.join("out");
     let fig5 = shipped("paper-fig5.toml");
-    let cases: [(&[&str], &str); 4] = [
+    let cases: [(&[&str], &str); 7] = [
         (
             &["--robot", "nobody=pty"],
             "--robot nobody: the scenario has no robot \"nobody\" (robots: leader, follower)",
@@ -52,6 +52,12 @@ fn bad_robot_arguments_are_input_errors() {
         (&["--robot", "leader"], "--robot leader: expected NAME=URL"),
         (&["--robot", "leader=udp://x"], "--robot leader: \"udp://x\": unknown scheme"),
         (&["--robot", "leader=pty", "--robot", "leader=pty"], "--robot leader: linked twice"),
+        (&["--robot", "leader=pty", "--fault", "leader=melt@1"], "--fault leader: \"melt@1\": unknown fault"),
+        (&["--robot", "leader=pty", "--fault", "stall@1"], "--fault stall@1: expected NAME=SPEC"),
+        (
+            &["--robot", "leader=pty", "--fault", "follower=stall@1"],
+            "--fault follower: robot \"follower\" is not served (served: leader)",
+        ),
     ];
     for (args, want) in cases {
         let mut a: Vec<&std::ffi::OsStr> = vec!["fake-epuck".as_ref(), fig5.as_os_str()];

@@ -17,7 +17,7 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use wallfollow_wire::rab::{self, MESSAGE_REGS, QUEUE_LEN};
-use wallfollow_wire::sercom::{self, Chain, Command, RAB_I2C_ADDR, Reply, SyncScanner};
+use wallfollow_wire::sercom::{self, Chain, Command, ProximityMode, RAB_I2C_ADDR, Reply, SyncScanner};
 use wallfollow_wire::wifi::{self, ReplyDecoder};
 use wallfollow_wire::{RabMessage, SensorPacket};
 
@@ -52,6 +52,37 @@ pub enum Fault {
     /// The link is gone (end of file, I/O error).
     #[error("link closed: {0}")]
     Closed(String),
+    /// A write did not go out within [`WRITE_TIMEOUT`]: the robot stopped reading
+    /// and its tty buffer or socket window is full.
+    #[error("the robot took no bytes within {} ms (it stopped reading its link)", WRITE_TIMEOUT.as_millis())]
+    WriteTimeout,
+}
+
+/// How long one write to a robot may wait for the link to take its bytes. A
+/// robot that stopped reading fills its tty buffer (or TCP window), and a
+/// blocking write would then hang the control loop past the 200 ms stop rule; so
+/// writes give up after this (counted, `write_timeout` in link.csv) and the
+/// period takes the safe stop path.
+pub const WRITE_TIMEOUT: Duration = Duration::from_millis(40);
+
+/// The proximity sampling the driver sets at connect (sercom `0xF0`, argument 1 =
+/// fast). The firmware starts sampling fast (100 Hz) at boot (e-puck2
+/// `src/main.c`, `proximity_start(FAST_UPDATE)`) and `run_asercom2` leaves it so,
+/// but `0xF0` (`src/epuck1x/Asercom2.c`, case 0x10: `proximity_stop()`, then
+/// `proximity_start(FAST_UPDATE)` for 1, `SLOW_UPDATE` (20 Hz) for 2, stopped for
+/// anything else) persists across clients: a previous program may have left the
+/// sensors stopped (frozen values) or slow (a fresh value only every 50 ms). The
+/// controllers expect a fresh IR reading every 32 ms period, as the simulator
+/// gives; both modes pulse the emitters for the same 0.3 ms, so the values are on
+/// the same scale.
+pub const PROXIMITY_MODE: ProximityMode = ProximityMode::Fast;
+
+/// How long the proximity-mode command may take after the sync chain.
+const PREPARE_WAIT: Duration = Duration::from_millis(300);
+
+/// Whether an I/O error is a write that timed out.
+fn timed_out(e: &io::Error) -> bool {
+    matches!(e.kind(), io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut)
 }
 
 /// Counters of a link, for the link log.
@@ -65,6 +96,8 @@ pub struct LinkCounters {
     pub malformed: u64,
     /// Replies cut short.
     pub truncated: u64,
+    /// Writes that timed out ([`WRITE_TIMEOUT`]).
+    pub write_timeouts: u64,
 }
 
 /// A robot's link as the control loop uses it.
@@ -97,7 +130,7 @@ pub fn open(url: &LinkUrl, deadline: Instant) -> Result<Box<dyn RobotLink>, Faul
         LinkUrl::Tcp { .. } => Ok(Box::new(WifiLink::open(url.clone())?)),
         LinkUrl::Serial(_) => {
             let mut l = SercomLink::open(url.clone())?;
-            l.sync(deadline)?;
+            l.prepare(deadline)?;
             Ok(Box::new(l))
         }
         LinkUrl::Pty => Err(Fault::Closed("a pty is served by a simulated robot, not connected to".into())),
@@ -154,6 +187,7 @@ impl SercomLink {
         self.disconnect();
         let mut t = transport::connect(&self.url).map_err(|e| closed(&e))?;
         t.set_read_timeout(Some(READ_POLL)).map_err(|e| closed(&e))?;
+        t.set_write_timeout(Some(WRITE_TIMEOUT)).map_err(|e| closed(&e))?;
         let mut r = t.try_clone_box().map_err(|e| closed(&e))?;
         let (tx, rx) = mpsc::channel();
         let quit = Arc::new(AtomicBool::new(false));
@@ -221,6 +255,12 @@ impl SercomLink {
             Ok(()) => {
                 self.counters.sent += bytes.len() as u64;
                 Ok(())
+            }
+            Err(e) if timed_out(&e) => {
+                // the port is open but the robot does not read: the recovery's
+                // END byte and sync chain resynchronise a chain cut short
+                self.counters.write_timeouts += 1;
+                Err(Fault::WriteTimeout)
             }
             Err(e) => {
                 self.is_closed = true;
@@ -296,6 +336,19 @@ impl SercomLink {
             return Err(Fault::Malformed("a longer reply than asked for"));
         }
         Ok(std::mem::take(&mut self.pending))
+    }
+
+    /// [`SercomLink::sync`], then sets the proximity mode ([`PROXIMITY_MODE`]),
+    /// which the robot must acknowledge with 0.
+    fn prepare(&mut self, deadline: Instant) -> Result<(), Fault> {
+        self.sync(deadline)?;
+        let chain = Chain::new().with(Command::SetProximityMode(PROXIMITY_MODE));
+        let reply = self.exchange(&chain, deadline.max(Instant::now() + PREPARE_WAIT))?;
+        match chain.decode_reply(&reply).ok().and_then(|mut r| r.next()) {
+            Some((_, Reply::Ack(0))) => Ok(()),
+            Some((_, Reply::Ack(_))) => Err(Fault::Malformed("the robot refused the proximity mode (0xF0)")),
+            _ => Err(Fault::Malformed("no answer to the proximity mode (0xF0)")),
+        }
     }
 
     /// Flushes the banner and anything stale: waits for the line to be quiet,
@@ -405,14 +458,14 @@ impl RobotLink for SercomLink {
             let _ = self.write(&[sercom::END]);
             let _ = self.stop();
             if !self.is_closed {
-                match self.sync(deadline) {
+                match self.prepare(deadline) {
                     Ok(()) => return Ok(()),
                     Err(f) => last = f,
                 }
             }
         }
         while Instant::now() < deadline {
-            match self.connect().and_then(|()| self.sync(deadline)) {
+            match self.connect().and_then(|()| self.prepare(deadline)) {
                 Ok(()) => return Ok(()),
                 Err(f) => last = f,
             }
@@ -460,6 +513,9 @@ pub struct WifiLink {
     /// The packet number last used.
     used: u64,
     sent: u64,
+    write_timeouts: u64,
+    /// Malformed and truncated replies of the connections before this one.
+    past: wifi::Stats,
     last_command: Instant,
 }
 
@@ -474,6 +530,8 @@ impl WifiLink {
             reader: None,
             used: 0,
             sent: 0,
+            write_timeouts: 0,
+            past: wifi::Stats::default(),
             last_command: Instant::now(),
         };
         l.connect()?;
@@ -482,8 +540,14 @@ impl WifiLink {
 
     fn connect(&mut self) -> Result<(), Fault> {
         self.disconnect();
+        // the old connection's counters stay counted (its reader has ended, and
+        // counted a packet cut short when the connection closed)
+        let old = std::mem::take(&mut *self.shared.0.lock().unwrap_or_else(|p| p.into_inner()));
+        self.past.malformed += old.stats.malformed;
+        self.past.truncated += old.stats.truncated;
         let mut t = transport::connect(&self.url).map_err(|e| closed(&e))?;
         t.set_read_timeout(Some(READ_POLL)).map_err(|e| closed(&e))?;
+        t.set_write_timeout(Some(WRITE_TIMEOUT)).map_err(|e| closed(&e))?;
         let mut r = t.try_clone_box().map_err(|e| closed(&e))?;
         let shared: Shared = Arc::new((Mutex::new(Newest::default()), Condvar::new()));
         let quit = Arc::new(AtomicBool::new(false));
@@ -626,7 +690,16 @@ impl RobotLink for WifiLink {
         let Some(out) = self.out.as_mut() else {
             return Err(Fault::Closed("not connected".into()));
         };
-        out.write_all(&bytes).and_then(|()| out.flush()).map_err(|e| closed(&e))?;
+        if let Err(e) = out.write_all(&bytes).and_then(|()| out.flush()) {
+            // part of a command may have gone: the stream is out of step, so
+            // the recovery reconnects
+            self.out = None;
+            if timed_out(&e) {
+                self.write_timeouts += 1;
+                return Err(Fault::WriteTimeout);
+            }
+            return Err(closed(&e));
+        }
         self.sent += bytes.len() as u64;
         self.last_command = Instant::now();
         Ok(())
@@ -660,8 +733,9 @@ impl RobotLink for WifiLink {
         LinkCounters {
             sent: self.sent,
             received: self.received.load(Ordering::Relaxed),
-            malformed: n.stats.malformed,
-            truncated: n.stats.truncated,
+            malformed: self.past.malformed + n.stats.malformed,
+            truncated: self.past.truncated + n.stats.truncated,
+            write_timeouts: self.write_timeouts,
         }
     }
 

@@ -33,7 +33,10 @@ use wallfollow_experiment::scenario::Scenario;
 use wallfollow_wire::RangeCalibration;
 use wallfollow_wire::units::{WheelUnits, step_delta};
 
-pub use link::{Fault, LinkCounters, RobotLink, Sensed, SercomLink, WifiLink, open, reading_of};
+pub use link::{
+    Fault, LinkCounters, PROXIMITY_MODE, RobotLink, Sensed, SercomLink, WRITE_TIMEOUT, WifiLink, open,
+    reading_of,
+};
 pub use output::{LINK_COLUMNS, RobotSummary, RunSummary};
 
 use crate::transport::{LinkUrl, UrlError};
@@ -152,7 +155,7 @@ pub enum DriveError {
     },
     /// A link failed and did not come back.
     #[error(
-        "robot {robot}: link {url} failed at t = {t_s:.3} s ({fault}) and was not back after {reconnect_s} s of trying; zero speeds were sent (the outputs cover the run up to then)"
+        "robot {robot}: link {url} failed at t = {t_s:.3} s ({first}) and was not back after {reconnect_s} s of trying (last: {fault}); zero speeds were sent (the outputs cover the run up to then)"
     )]
     LinkLost {
         /// The robot.
@@ -161,7 +164,9 @@ pub enum DriveError {
         url: String,
         /// Run time at the failure, s.
         t_s: f64,
-        /// The last fault.
+        /// The fault that started it, as text.
+        first: String,
+        /// The last fault (of the recovery, or the first if none was tried).
         fault: Fault,
         /// How long recovery was tried, s.
         reconnect_s: f64,
@@ -463,7 +468,11 @@ fn robot_loop(
                 let rtt_ms = sensed.rtt.as_secs_f64() * 1e3;
                 let (l, r) = step_once(&mut task, &sensed, &mut last_steps, t, &mut run);
                 if let Err(f) = guard.0.command(l, r, k + 1 < task.periods) {
-                    run.link.push(link_row(t, k, before, guard.0.counters(), Some(rtt_ms), false, "closed"));
+                    // the speeds did not go out: stop (best effort) and recover
+                    let _ = guard.0.stop();
+                    run.stops += 1;
+                    let status = status_of(&f);
+                    run.link.push(link_row(t, k, before, guard.0.counters(), Some(rtt_ms), false, status));
                     if let Err(e) = recover(&task, guard.0, f, t, opts, &mut run, stop, abort) {
                         error = Some(e);
                         break;
@@ -488,11 +497,7 @@ fn robot_loop(
                     ir: None,
                     steered_sender: None,
                 });
-                let status = match fault {
-                    Fault::Timeout { .. } => "timeout",
-                    Fault::Malformed(_) => "malformed",
-                    Fault::Closed(_) => "closed",
-                };
+                let status = status_of(&fault);
                 run.link.push(link_row(t, k, before, guard.0.counters(), None, false, status));
                 if let Err(e) = recover(&task, guard.0, fault, t, opts, &mut run, stop, abort) {
                     error = Some(e);
@@ -513,6 +518,16 @@ fn robot_loop(
     (run, error)
 }
 
+/// A failed period's status in link.csv.
+fn status_of(f: &Fault) -> &'static str {
+    match f {
+        Fault::Timeout { .. } => "timeout",
+        Fault::Malformed(_) => "malformed",
+        Fault::Closed(_) => "closed",
+        Fault::WriteTimeout => "write_timeout",
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
 fn recover(
     task: &RobotTask<'_>,
@@ -525,6 +540,7 @@ fn recover(
     abort: &AtomicBool,
 ) -> Result<(), DriveError> {
     let give_up = Instant::now() + Duration::from_secs_f64(opts.reconnect_s.max(0.0));
+    let first = fault.to_string();
     let mut last = fault;
     while Instant::now() < give_up && !stop.load(Ordering::Relaxed) && !abort.load(Ordering::Relaxed) {
         let slice = (Instant::now() + Duration::from_secs(1)).min(give_up);
@@ -543,6 +559,7 @@ fn recover(
         robot: task.name.to_owned(),
         url: task.url.to_string(),
         t_s: t,
+        first,
         fault: last,
         reconnect_s: opts.reconnect_s,
     })

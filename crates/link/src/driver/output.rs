@@ -20,7 +20,8 @@ use crate::transport::LinkUrl;
 /// Columns of link.csv: run time (s), robot, period number, bytes sent and
 /// received in the period, the sensor read's round-trip time (ms, empty if it
 /// failed), whether the period ended after its deadline (0/1, always 0 in
-/// lockstep), and the period's status (`ok`, `timeout`, `malformed`, `closed`).
+/// lockstep), and the period's status (`ok`, `timeout`, `malformed`, `closed`,
+/// `write_timeout`: a write the robot did not take in time).
 pub const LINK_COLUMNS: [&str; 8] =
     ["t", "robot", "period", "sent_bytes", "received_bytes", "rtt_ms", "late", "status"];
 
@@ -47,6 +48,9 @@ pub struct RobotSummary {
     pub malformed: u64,
     /// Replies cut short.
     pub truncated: u64,
+    /// Writes the robot did not take within `WRITE_TIMEOUT` (it stopped reading).
+    #[serde(default)]
+    pub write_timeouts: u64,
     /// Bytes sent.
     pub bytes_sent: u64,
     /// Bytes received.
@@ -217,6 +221,7 @@ pub(super) fn write(
                 recoveries: run.recoveries,
                 malformed: run.counters.malformed,
                 truncated: run.counters.truncated,
+                write_timeouts: run.counters.write_timeouts,
                 bytes_sent: run.counters.sent,
                 bytes_received: run.counters.received,
                 rtt_ms_mean: if rtts.is_empty() { 0.0 } else { rtts.iter().sum::<f64>() / rtts.len() as f64 },

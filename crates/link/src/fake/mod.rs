@@ -7,8 +7,11 @@
 //! R&B detections into the board's [`RegisterFile`]) and returns the wheel speeds
 //! last commanded over the link. The world and the servers share `Shared`.
 
+mod fault;
 mod serial;
 mod wifi;
+
+pub use fault::{FAULTS_COLUMNS, FaultKind, FaultRow, FaultSpec, FaultSpecError, MAX_DELAY_MS};
 
 use std::net::TcpListener;
 use std::path::{Path, PathBuf};
@@ -61,6 +64,14 @@ pub enum FakeError {
         /// The cause.
         source: std::io::Error,
     },
+    /// A `--fault` that does not parse, or names a robot not served.
+    #[error("--fault {name}: {why}")]
+    BadFault {
+        /// The robot (or the argument, if it has no NAME=).
+        name: String,
+        /// What is wrong.
+        why: String,
+    },
     /// The run failed.
     #[error("{0}")]
     Run(#[from] wallfollow_experiment::run::RunError),
@@ -79,7 +90,9 @@ impl FakeError {
     pub fn kind(&self) -> wallfollow_experiment::ErrorKind {
         use wallfollow_experiment::ErrorKind;
         match self {
-            Self::UnknownRobot { .. } | Self::Duplicate(_) | Self::BadUrl { .. } => ErrorKind::Input,
+            Self::UnknownRobot { .. } | Self::Duplicate(_) | Self::BadUrl { .. } | Self::BadFault { .. } => {
+                ErrorKind::Input
+            }
             Self::Run(e) => e.kind(),
             Self::Listen { .. } | Self::Io { .. } => ErrorKind::Failure,
         }
@@ -87,7 +100,7 @@ impl FakeError {
 }
 
 /// How the fake runs.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct FakeOptions {
     /// Robots served over links: name and URL (`tcp://HOST:PORT` or `pty`).
     pub robots: Vec<(String, LinkUrl)>,
@@ -95,6 +108,8 @@ pub struct FakeOptions {
     pub lockstep: bool,
     /// Write plots too.
     pub plots: bool,
+    /// Faults to commit on the links (`--fault NAME=SPEC`): robot name and spec.
+    pub faults: Vec<(String, FaultSpec)>,
 }
 
 /// One row of the command log: a speed command a robot received.
@@ -154,6 +169,8 @@ pub(crate) struct RobotSlot {
     pub(crate) malformed: u64,
     /// WiFi commands dropped by the backlog rule.
     pub(crate) dropped: u64,
+    /// The proximity mode last set over sercom (`0xF0`), if any.
+    pub(crate) proximity_mode: Option<wallfollow_wire::sercom::ProximityMode>,
 }
 
 /// The state the world and the servers share.
@@ -349,6 +366,11 @@ pub struct FakeReport {
     pub sensors: Vec<LoggedSensors>,
     /// Per linked robot: name, malformed inputs, WiFi commands dropped.
     pub counters: Vec<(String, u64, u64)>,
+    /// Per linked robot: name and the proximity mode last set over sercom
+    /// (`0xF0`; `None`: never set).
+    pub proximity_modes: Vec<(String, Option<wallfollow_wire::sercom::ProximityMode>)>,
+    /// Every fault that started (faults.csv).
+    pub faults: Vec<FaultRow>,
 }
 
 /// Columns of commands.csv.
@@ -391,6 +413,17 @@ pub fn run_fake(
     stop: Arc<AtomicBool>,
     mut ready: impl FnMut(&str, &str),
 ) -> Result<FakeReport, FakeError> {
+    for (name, _) in &opts.faults {
+        if !opts.robots.iter().any(|(n, _)| n == name) {
+            let served = opts.robots.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>().join(", ");
+            return Err(FakeError::BadFault {
+                name: name.clone(),
+                why: format!(
+                    "robot {name:?} is not served (served: {served}); faults need a --robot {name}=URL"
+                ),
+            });
+        }
+    }
     let mut slots = Vec::new();
     let mut listeners = Vec::new();
     for (name, url) in &opts.robots {
@@ -425,6 +458,7 @@ pub fn run_fake(
             requested: false,
             malformed: 0,
             dropped: 0,
+            proximity_mode: None,
         });
         listeners.push(listener);
     }
@@ -452,15 +486,23 @@ pub fn run_fake(
         }
     }
     let controllers: Vec<BoxedController> = controllers.into_iter().flatten().collect();
+    let fault_log: fault::FaultLog = Arc::default();
     for (slot, l) in listeners.into_iter().enumerate() {
         let name = opts.robots[slot].0.clone();
         let sh = Arc::clone(&shared);
+        let specs: Vec<FaultSpec> =
+            opts.faults.iter().filter(|(n, _)| *n == name).map(|(_, f)| f.clone()).collect();
+        let proto = match l {
+            Listener::Pty(_) => fault::Proto::Sercom,
+            Listener::Tcp(_) => fault::Proto::Wifi,
+        };
+        let faults = fault::RobotFaults::new(&name, proto, specs, Arc::clone(&fault_log), &shared);
         match l {
             Listener::Pty(pty) => {
                 ready(&name, &pty.url().to_string());
                 std::thread::Builder::new()
                     .name(format!("fake-serial-{name}"))
-                    .spawn(move || serial::serve(sh, slot, pty))
+                    .spawn(move || serial::serve(sh, slot, pty, faults))
                     .map_err(|source| FakeError::Io { path: PathBuf::from("thread"), source })?;
             }
             Listener::Tcp(tcp) => {
@@ -471,7 +513,7 @@ pub fn run_fake(
                 ready(&name, &url);
                 std::thread::Builder::new()
                     .name(format!("fake-wifi-{name}"))
-                    .spawn(move || wifi::serve(sh, slot, tcp))
+                    .spawn(move || wifi::serve(sh, slot, tcp, faults))
                     .map_err(|source| FakeError::Io { path: PathBuf::from("thread"), source })?;
             }
         }
@@ -479,17 +521,23 @@ pub fn run_fake(
     let mut pacer = FakePacer { shared: Arc::clone(&shared), stop };
     let run_opts = RunOptions { threads: 1, logs: true, plots: opts.plots, ..RunOptions::default() };
     let result = run_paced_to_dir(s, out, run_opts, Paced { controllers, pacer: &mut pacer });
-    let (commands, sensors, counters) = {
+    let (commands, sensors, counters, proximity_modes) = {
         let mut w = shared.lock();
         w.finished = true;
         shared.cv.notify_all();
         let counters = w.robots.iter().map(|r| (r.name.clone(), r.malformed, r.dropped)).collect();
-        (std::mem::take(&mut w.log), std::mem::take(&mut w.sent), counters)
+        let modes = w.robots.iter().map(|r| (r.name.clone(), r.proximity_mode)).collect();
+        (std::mem::take(&mut w.log), std::mem::take(&mut w.sent), counters, modes)
     };
     let result = result?;
     write_commands(&out.join("commands.csv"), &commands, s.world.dt_s)?;
     write_sensors(&out.join("sensors.csv"), &sensors, s.world.dt_s)?;
-    Ok(FakeReport { result, commands, sensors, counters })
+    let faults = fault_log.lock().unwrap_or_else(|p| p.into_inner()).clone();
+    if !opts.faults.is_empty() {
+        let path = out.join("faults.csv");
+        fault::write_faults(&path, &faults).map_err(|source| FakeError::Io { path, source })?;
+    }
+    Ok(FakeReport { result, commands, sensors, counters, proximity_modes, faults })
 }
 
 fn write_commands(path: &Path, rows: &[LoggedCommand], dt_s: f64) -> Result<(), FakeError> {
@@ -565,6 +613,7 @@ mod tests {
             requested: false,
             malformed: 0,
             dropped: 0,
+            proximity_mode: None,
         };
         Shared {
             world: Mutex::new(World {

@@ -7,25 +7,33 @@
 //! replies). ASCII lines are skipped unanswered. The first sensor read of a chain
 //! (`0xF8`, `0xB2`, `0xB1`, `0xAF`) is the chain's sensor request (lockstep: the
 //! world advances one period for it); later reads in the chain see the same step.
+//! Replies go out through the robot's [`RobotFaults`] (`--fault`).
 
 use std::io::{Read, Write};
 use std::sync::Arc;
 
 use wallfollow_wire::sercom::{BANNER, ChainParser, Command, Event, RAB_I2C_ADDR, Reply};
 
+use super::fault::{Input, RobotFaults};
 use super::{BATTERY_RAW, Shared, World, steps_i16};
 use crate::transport::Pty;
 
 /// Serves robot `slot` on `pty` until the process ends.
-pub(super) fn serve(shared: Arc<Shared>, slot: usize, mut pty: Pty) {
+pub(super) fn serve(shared: Arc<Shared>, slot: usize, mut pty: Pty, mut faults: RobotFaults) {
     if pty.master.write_all(BANNER).is_err() {
         return;
     }
+    faults.attach(|| Ok(Box::new(pty.master.try_clone()?)));
     let mut parser = ChainParser::new();
     let mut reply = Vec::new();
     let mut sensed_in_chain = false;
     let mut buf = [0u8; 512];
     loop {
+        if faults.input(&shared) == Input::Wait {
+            // deaf: the input piles up in the tty's buffer
+            std::thread::sleep(std::time::Duration::from_millis(5));
+            continue;
+        }
         let n = match pty.master.read(&mut buf) {
             Ok(0) => {
                 // no slave open at the moment: wait for a client
@@ -39,6 +47,13 @@ pub(super) fn serve(shared: Arc<Shared>, slot: usize, mut pty: Pty) {
                 continue;
             }
         };
+        if faults.input(&shared) == Input::Discard {
+            // the link is down: what was sent is lost, a chain cut short with it
+            parser = ChainParser::new();
+            reply.clear();
+            sensed_in_chain = false;
+            continue;
+        }
         let mut input = &buf[..n];
         while let Some(ev) = parser.next_event(&mut input) {
             match ev {
@@ -47,9 +62,9 @@ pub(super) fn serve(shared: Arc<Shared>, slot: usize, mut pty: Pty) {
                     r.encode_into(&mut reply);
                 }
                 Event::End => {
-                    sensed_in_chain = false;
+                    let sensors = std::mem::take(&mut sensed_in_chain);
                     if !reply.is_empty() {
-                        if pty.master.write_all(&reply).is_err() {
+                        if faults.send(&shared, &mut pty.master, &reply, sensors).is_err() {
                             return;
                         }
                         reply.clear();
@@ -102,7 +117,13 @@ fn execute(shared: &Shared, slot: usize, c: Command, sensed_in_chain: &mut bool)
         Command::GetMicrophones => Reply::Microphones([0; 4]),
         Command::GetButton => Reply::Button(0),
         Command::GetSdState => Reply::SdState(0),
-        Command::SetMagnetometer(_) | Command::SetProximityMode(_) | Command::SetTof(_) => Reply::Ack(0),
+        Command::SetProximityMode(m) => {
+            // `run_asercom2` case 0x10: proximity_stop(), then restart fast (1) or
+            // slow (2); the fake's IR is the simulator's either way
+            w.robots[slot].proximity_mode = Some(m);
+            Reply::Ack(0)
+        }
+        Command::SetMagnetometer(_) | Command::SetTof(_) => Reply::Ack(0),
         Command::SetRgb(_) => Reply::Nothing,
         Command::I2cWrite { addr, reg, value } => {
             if addr == RAB_I2C_ADDR {

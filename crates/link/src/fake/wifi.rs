@@ -10,11 +10,13 @@
 //! `0x03` if nothing was requested. In lockstep it answers each packet once
 //! instead (a packet requesting sensors is that robot's sensor request). When the
 //! client goes, the wheels keep their last speeds and the server waits for the
-//! next client.
+//! next client. Replies go out through the robot's [`RobotFaults`] (`--fault`);
+//! while a `drop` is on, the client is closed and new ones are closed at once.
 
 use std::collections::VecDeque;
-use std::io::{Read, Write};
+use std::io::Read;
 use std::net::{TcpListener, TcpStream};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -24,6 +26,7 @@ use wallfollow_wire::wifi::{
 };
 
 use super::Shared;
+use super::fault::{Input, RobotFaults};
 
 /// Time between two streamed replies (the firmware's loop runs at roughly 50-90
 /// Hz, limited by the ESP32-F407 UART).
@@ -33,14 +36,22 @@ pub const STREAM_PERIOD: Duration = Duration::from_millis(15);
 pub const BACKLOG_DROP: usize = 5;
 
 /// Serves robot `slot` on `listener` until the process ends.
-pub(super) fn serve(shared: Arc<Shared>, slot: usize, listener: TcpListener) {
+pub(super) fn serve(shared: Arc<Shared>, slot: usize, listener: TcpListener, mut faults: RobotFaults) {
     for conn in listener.incoming() {
         let Ok(stream) = conn else { continue };
+        if faults.link_down(&shared) {
+            // refused: closed at once
+            continue;
+        }
         let _ = stream.set_nodelay(true);
+        match stream.try_clone() {
+            Ok(w) => faults.attach(move || Ok(Box::new(w))),
+            Err(_) => continue,
+        }
         if shared.lockstep {
-            lockstep_client(&shared, slot, stream);
+            lockstep_client(&shared, slot, stream, &mut faults);
         } else {
-            streaming_client(&shared, slot, stream);
+            streaming_client(&shared, slot, stream, &mut faults);
         }
     }
 }
@@ -82,19 +93,34 @@ fn count_malformed(shared: &Shared, slot: usize, dec: &mut CommandDecoder, seen:
     }
 }
 
-fn lockstep_client(shared: &Shared, slot: usize, mut stream: TcpStream) {
+fn lockstep_client(shared: &Shared, slot: usize, mut stream: TcpStream, faults: &mut RobotFaults) {
     let mut dec = CommandDecoder::new();
     let mut seen = 0;
     let mut buf = [0u8; 256];
+    let _ = stream.set_read_timeout(Some(Duration::from_millis(20)));
     loop {
+        match faults.input(shared) {
+            Input::Discard => return,
+            Input::Wait => {
+                std::thread::sleep(Duration::from_millis(5));
+                continue;
+            }
+            Input::Read => {}
+        }
         let n = match stream.read(&mut buf) {
-            Ok(0) | Err(_) => return,
+            Ok(0) => return,
             Ok(n) => n,
+            Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {
+                continue;
+            }
+            Err(_) => return,
         };
         let mut input = &buf[..n];
         while let Some(c) = dec.next_command(&mut input) {
             apply(shared, slot, &c);
-            if stream.write_all(&reply(shared, slot, c.request, true)).is_err() {
+            let r = reply(shared, slot, c.request, true);
+            let sensors = c.request & REQUEST_SENSORS != 0;
+            if faults.send(shared, &mut stream, &r, sensors).is_err() {
                 return;
             }
         }
@@ -102,17 +128,24 @@ fn lockstep_client(shared: &Shared, slot: usize, mut stream: TcpStream) {
     }
 }
 
-fn streaming_client(shared: &Arc<Shared>, slot: usize, stream: TcpStream) {
+fn streaming_client(shared: &Arc<Shared>, slot: usize, stream: TcpStream, faults: &mut RobotFaults) {
     let Ok(mut reader) = stream.try_clone() else { return };
     let mut writer = stream;
     let queue: Arc<Mutex<(VecDeque<Command>, bool)>> = Arc::new(Mutex::new((VecDeque::new(), false)));
     let q = Arc::clone(&queue);
     let sh = Arc::clone(shared);
+    // `deaf`: the reader leaves the socket unread while this is set
+    let deaf = Arc::new(AtomicBool::new(false));
+    let d = Arc::clone(&deaf);
     let reader_thread = std::thread::spawn(move || {
         let mut dec = CommandDecoder::new();
         let mut seen = 0;
         let mut buf = [0u8; 1024];
         loop {
+            if d.load(Ordering::Relaxed) {
+                std::thread::sleep(Duration::from_millis(5));
+                continue;
+            }
             let n = match reader.read(&mut buf) {
                 Ok(0) | Err(_) => break,
                 Ok(n) => n,
@@ -129,6 +162,10 @@ fn streaming_client(shared: &Arc<Shared>, slot: usize, stream: TcpStream) {
     });
     let mut request: Option<u8> = None;
     loop {
+        match faults.input(shared) {
+            Input::Discard => break,
+            input => deaf.store(input == Input::Wait, Ordering::Relaxed),
+        }
         let (next, closed) = {
             let mut g = queue.lock().unwrap_or_else(|p| p.into_inner());
             if g.0.len() >= BACKLOG_DROP {
@@ -148,12 +185,16 @@ fn streaming_client(shared: &Arc<Shared>, slot: usize, stream: TcpStream) {
             break;
         }
         if let Some(r) = request
-            && (closed || writer.write_all(&reply(shared, slot, r, false)).is_err())
+            && (closed
+                || faults
+                    .send(shared, &mut writer, &reply(shared, slot, r, false), r & REQUEST_SENSORS != 0)
+                    .is_err())
         {
             break;
         }
         std::thread::sleep(STREAM_PERIOD);
     }
+    deaf.store(false, Ordering::Relaxed);
     let _ = writer.shutdown(std::net::Shutdown::Both);
     let _ = reader_thread.join();
 }

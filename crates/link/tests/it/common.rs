@@ -62,8 +62,14 @@ pub fn start(s: scenario::Scenario, robots: &[(&str, &str)], lockstep: bool, out
     let opts = FakeOptions {
         robots: robots.iter().map(|(n, u)| (n.to_string(), u.parse::<LinkUrl>().unwrap())).collect(),
         lockstep,
-        plots: false,
+        ..FakeOptions::default()
     };
+    start_with(s, opts, out)
+}
+
+/// Starts the fake on `s` with `opts` and waits until every robot listens.
+pub fn start_with(s: scenario::Scenario, opts: FakeOptions, out: &Path) -> Running {
+    let n = opts.robots.len();
     let stop = Arc::new(AtomicBool::new(false));
     let (tx, rx) = mpsc::channel();
     let out = out.to_path_buf();
@@ -73,6 +79,6 @@ pub fn start(s: scenario::Scenario, robots: &[(&str, &str)], lockstep: bool, out
             let _ = tx.send((name.to_owned(), url.to_owned()));
         })
     });
-    let urls = (0..robots.len()).map(|_| rx.recv().expect("the fake did not start")).collect();
+    let urls = (0..n).map(|_| rx.recv().expect("the fake did not start")).collect();
     Running { urls, stop, handle }
 }

@@ -4,6 +4,7 @@
 
 mod common;
 mod driver;
+mod faults;
 mod mock;
 mod serial;
 mod wifi;

@@ -167,3 +167,23 @@ fn lockstep_waits_for_every_linked_robot() {
     leader.join().unwrap();
     assert_eq!(fake.finish().result.steps, 3);
 }
+
+#[test]
+fn the_driver_sets_fast_proximity_sampling_when_it_connects() {
+    use std::sync::atomic::AtomicBool;
+    use wallfollow_link::driver::{self, Connect, DriveOptions, PROXIMITY_MODE};
+    use wallfollow_wire::sercom::ProximityMode;
+    assert_eq!(PROXIMITY_MODE, ProximityMode::Fast, "the firmware's boot mode, 100 Hz");
+    let dir = TempDir::new("prox-mode");
+    let s = shipped("paper-fig4.toml", &["experiment.duration_s=10"]);
+    let fake = start(s, &[("leader", "pty")], true, &dir.0.join("fake"));
+    let d = shipped("paper-fig4.toml", &["experiment.duration_s=0.32"]);
+    let c: Connect = format!("leader={}", fake.url("leader")).parse().unwrap();
+    let urls = driver::plan(&d, &[c]).unwrap();
+    let opts = DriveOptions { lockstep: true, reconnect_s: 1.0 };
+    let r = driver::drive(&d, &urls, &dir.0.join("robot"), opts, &AtomicBool::new(false)).unwrap();
+    assert!(r.error.is_none(), "{:?}", r.error);
+    let report = fake.finish();
+    assert_eq!(report.proximity_modes, vec![("leader".to_owned(), Some(ProximityMode::Fast))]);
+    assert_eq!(report.counters[0].1, 0, "the fake took every byte the driver sent");
+}
