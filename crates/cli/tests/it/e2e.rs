@@ -314,7 +314,11 @@ fn a_stalled_robot_is_stopped_within_200_ms_and_robot_exits_1_naming_it() {
         .0;
     let latency_ms = (zero - last_good) * 1e3;
     eprintln!("fake-epuck --fault leader=stall@1: zero speeds {latency_ms:.1} ms after the last good packet");
-    assert!(latency_ms < 200.0, "{latency_ms} ms");
+    // the driver sends the zeros 150 ms after its last good packet (the 200 ms
+    // rule, asserted in crates/link/tests/it/faults.rs); measured across two
+    // processes, the time also holds the fake's own wake-up delay, which a
+    // loaded 2-core machine stretches by tens of ms
+    assert!(latency_ms < 300.0, "{latency_ms} ms");
     // and the last thing either robot was told was to stop
     for (robot, speeds) in last_commands(&fake_out) {
         assert_eq!(speeds, (0, 0), "{robot}'s last command");

@@ -287,7 +287,9 @@ impl RobotFaults {
                     if let Some(d) = spec.for_s
                         && now >= since + Duration::from_secs_f64(d)
                     {
-                        self.log.lock().unwrap_or_else(|p| p.into_inner())[row].ended_s = Some(wall(now));
+                        // when it was due to end (it is noticed at the next event)
+                        let ended = wall(since + Duration::from_secs_f64(d));
+                        self.log.lock().unwrap_or_else(|p| p.into_inner())[row].ended_s = Some(ended);
                         *state = State::Done;
                     }
                 }
