@@ -5,7 +5,7 @@
 use super::kalman::{PolarInnovation, polar_innovation};
 use super::{TargetTracker, TrackUpdate};
 use crate::kinematics::OdomPose;
-use crate::math::{cos, sin, sqrt, wrap_angle};
+use crate::math::{atan2, cos, sin, sqrt, wrap_angle};
 use crate::{RabReading, RobotId};
 
 /// A manoeuvre is declared when the smoothed bearing innovation of the nearest copy
@@ -33,6 +33,54 @@ struct SensedWall {
 }
 
 impl TargetTracker {
+    /// A board reading `d` of the target corrected by the blend the track predicts
+    /// ([`super::TargetTrackerParams::blended`]): the direct copy from the track's
+    /// position and one mirror image across each sensed wall the target is on the
+    /// follower's side of, each weighted by its intensity (`1 / path`, times
+    /// `mirror_reflectivity` for a mirror), blend into the bearing of their
+    /// intensity-weighted unit vectors (the firmware's `atan2` over receivers summing
+    /// every copy: for a broad lobe, proportional to that sum) and the range of
+    /// their summed intensity. The reading moves by the direct prediction less the
+    /// blended one. `d` as it is without a track or when no mirror is predicted.
+    fn deblend(&self, pose: &OdomPose, d: &RabReading, walls: &[SensedWall]) -> RabReading {
+        if !self.params.blended || !self.initialised {
+            return *d;
+        }
+        let t = self.position();
+        let (bd, ld) = pose.polar_of(t);
+        if ld <= 1e-6 {
+            return *d;
+        }
+        let (mut sx, mut sy, mut sum) = (cos(bd) / ld, sin(bd) / ld, 1.0 / ld);
+        let mut mirrors = 0;
+        for &SensedWall { point: w, normal: n } in walls {
+            let side = (t.0 - w.0) * n.0 + (t.1 - w.1) * n.1;
+            if side >= 0.0 {
+                continue;
+            }
+            let m = (t.0 - 2.0 * side * n.0, t.1 - 2.0 * side * n.1);
+            let (bm, lm) = pose.polar_of(m);
+            if lm <= 1e-6 || !self.behind_is_reliable(pose, w, bm) {
+                continue;
+            }
+            let i = self.params.mirror_reflectivity / lm;
+            sx += i * cos(bm);
+            sy += i * sin(bm);
+            sum += i;
+            mirrors += 1;
+        }
+        if mirrors == 0 {
+            return *d;
+        }
+        let bb = atan2(sy, sx);
+        let lb = 1.0 / sum;
+        RabReading {
+            bearing_rad: wrap_angle(d.bearing_rad - wrap_angle(bb - bd)),
+            range_m: d.range_m * ld / lb,
+            sender: d.sender,
+        }
+    }
+
     /// A wall return tells the wall's line only near the return's bearing: a copy
     /// seen within 60 degrees of it is tested against that line (a finite wall seen
     /// at a shallow angle may end before the copy).
@@ -135,7 +183,10 @@ impl TargetTracker {
         let mut rejected = 0u8;
         let mut best: Option<(usize, f64)> = None;
         let t = self.position();
+        // the walls a reading's predicted blend is taken over (none without a track)
+        let walls: &[SensedWall] = if restart { &[] } else { &walls[..nw] };
         for (i, d) in rab.iter().enumerate().filter(|(_, d)| d.sender == self.target) {
+            let d = &self.deblend(pose, d, walls);
             // is it where a mirror of the (last) target estimate across a sensed wall
             // would be?
             // (`cov`: the source's position covariance; a mirror image has it
@@ -146,7 +197,7 @@ impl TargetTracker {
                 if d.range_m < pose.polar_of(src).1 {
                     return false;
                 }
-                walls[..nw].iter().any(|&SensedWall { point: w, normal: n }| {
+                walls.iter().any(|&SensedWall { point: w, normal: n }| {
                     let side = (src.0 - w.0) * n.0 + (src.1 - w.1) * n.1;
                     if side >= 0.0 {
                         return false; // the source is not on the follower's side of it
@@ -209,7 +260,7 @@ impl TargetTracker {
                 .filter(|d| d.sender == self.target && d.range_m > 1e-6 && !behind_wall(d))
                 .min_by(|a, b| a.range_m.total_cmp(&b.range_m));
             if let Some(d) = nearest {
-                let z = self.bearing_innovation_sd(pose, d);
+                let z = self.bearing_innovation_sd(pose, &self.deblend(pose, d, walls));
                 self.manoeuvre += MANOEUVRE_GAIN * (z.clamp(-4.0, 4.0) - self.manoeuvre);
             }
         } else {
@@ -217,7 +268,7 @@ impl TargetTracker {
         }
         match best {
             Some((i, _)) => {
-                let d = rab[i];
+                let d = self.deblend(pose, &rab[i], walls);
                 let z = pose.point_at(d.bearing_rad, d.range_m);
                 let r = self.meas_cov(pose, d.bearing_rad, d.range_m);
                 if restart {

@@ -65,6 +65,22 @@ pub struct TargetTrackerParams {
     /// How far behind a sensed wall's line a copy must appear to count as a mirror
     /// image, m (default 0.03: the range estimate is noisy).
     pub behind_wall_margin_m: f64,
+    /// Whether a reading of the target is one board frame's blend of the direct copy
+    /// and its mirrors across the sensed walls (the e-RandB board's bearing over its
+    /// 12 receivers, docs/model.md "The board reception model"), rather than a
+    /// separate copy per path. If so, before it is gated each reading is corrected
+    /// by the blend the track predicts: its bearing by the predicted blended bearing
+    /// less the direct one, its range by the direct range over the blended one. The
+    /// gate is then on the blended reading's innovation. Default false (separate
+    /// copies), also on the board model, where `wallfollow report compare`
+    /// measures it against the uncorrected tracker (docs/compare.md): a mixed
+    /// result, since collisions, which skew the follower's own wall returns that
+    /// the prediction relies on, dominate the errors there.
+    pub blended: bool,
+    /// Intensity a wall's mirror image brings relative to a direct copy at the same
+    /// path length, for [`Self::blended`] (default 0.7: the simulator's
+    /// `wall_reflectivity`, an assumption, not a measurement).
+    pub mirror_reflectivity: f64,
 }
 
 impl Default for TargetTrackerParams {
@@ -77,6 +93,8 @@ impl Default for TargetTrackerParams {
             coast_limit_s: 1.5,
             body_return_margin_m: 0.04,
             behind_wall_margin_m: 0.03,
+            blended: false,
+            mirror_reflectivity: 0.7,
         }
     }
 }
@@ -210,6 +228,33 @@ mod tests {
         let u = t.step(&pose, &[mirror, det(-core::f64::consts::FRAC_PI_2, 0.085, 1)], 1, 0.032);
         assert_eq!(u.used, None, "coasts instead of chasing the mirror");
         assert_eq!(u.rejected_mirrors, 1);
+    }
+
+    #[test]
+    fn the_blend_correction_undoes_the_mirrors_pull() {
+        // the board's one reading of a target 10 cm ahead with a wall 8.5 cm to the
+        // right: the direct copy (intensity 1 / 0.10) and its mirror at (0.10, -0.17)
+        // (0.7 / 0.197) blend into one bearing pulled toward the wall, read nearer
+        let (mx, my) = (0.10, -0.17);
+        let lm = libm::hypot(mx, my);
+        let (id, im) = (1.0 / 0.10, 0.7 / lm);
+        let b = libm::atan2(im * my / lm, id + im * mx / lm);
+        let r = 1.0 / (id + im);
+        let wall = det(-core::f64::consts::FRAC_PI_2, 0.085, 1);
+        let settle = |blended: bool| {
+            let mut t = TargetTracker::new(0, TargetTrackerParams { blended, ..Default::default() });
+            for _ in 0..200 {
+                let u = t.step(&OdomPose::default(), &[det(b, r, 0), wall], 1, 0.032);
+                assert_eq!(u.rejected_mirrors, 0);
+            }
+            t.position()
+        };
+        let (x, y) = settle(true);
+        assert!((x - 0.10).abs() < 0.003 && y.abs() < 0.003, "corrected: {x} {y}");
+        // without the correction the track sits where the blend reads: 2 cm toward
+        // the wall and 3 cm short
+        let (x, y) = settle(false);
+        assert!(y < -0.015 && x < 0.075, "uncorrected: {x} {y}");
     }
 
     #[test]

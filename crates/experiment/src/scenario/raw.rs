@@ -347,6 +347,7 @@ pub(crate) struct RawTracker {
     pub(crate) coast_limit_s: Option<f64>,
     pub(crate) body_return_margin_m: Option<f64>,
     pub(crate) behind_wall_margin_m: Option<f64>,
+    pub(crate) blended: Option<bool>,
 }
 
 /// `[robots.braitenberg]`.

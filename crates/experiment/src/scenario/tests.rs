@@ -1297,6 +1297,26 @@ fn ir_sampling_and_latency_keys() {
     assert!(e.to_string().contains("5000 steps") && e.to_string().contains("1000"), "{e}");
 }
 
+/// The tracker's blend correction: off unless asked for, on either model.
+#[test]
+fn the_trackers_blend_correction_is_off_unless_asked_for() {
+    use crate::scenario::ControllerSpec;
+    let blended = |sets: &[&str]| {
+        let s = ok(BASE, sets);
+        match &s.robots[1].controller {
+            ControllerSpec::Track(f) => f.follower().tracker.blended,
+            other => panic!("{other:?}"),
+        }
+    };
+    let board = "media.rab.reception=\"board\"";
+    assert!(!blended(&[]));
+    assert!(!blended(&[board]));
+    assert!(blended(&[board, "robots.follower.track.tracker.blended=true"]));
+    assert!(blended(&["robots.follower.track.tracker.blended=true"]));
+    let e = err(BASE, &["robots.follower.track.tracker.blended=1"]);
+    assert!(e.to_string().contains("robots.follower.track.tracker.blended"), "{e}");
+}
+
 // ---------------------------------------------------------------- bounds
 
 /// A third robot with the Braitenberg controller, for its table's rows.

@@ -577,6 +577,8 @@ fn tracker(
             d.behind_wall_margin_m,
             b!("robots.<name>.track.tracker.behind_wall_margin_m"),
         )?,
+        blended: raw.blended.unwrap_or(d.blended),
+        ..*d
     })
 }
 
