@@ -42,6 +42,7 @@ dict=scenario.dict
   echo '# override lines and paths'
   for p in '#set ' '#set experiment.dt_s=' '#set experiment.duration_s=' '#set robots.leader.pose.0=' \
     '#set robots.leader.body.wheel_radius_m=' '#set robots.leader.motor_gain=' \
+    '#set robots.leader.latency_s=' '#set sensors.ir.sample_period_s=' '#set media.rab.reception="board"' \
     '#set arena.walls.0.points.2=' 'robots.leader.' 'robots.follower.' 'arena.walls.0.points.'; do
     printf 's="%s"\n' "$p"
   done

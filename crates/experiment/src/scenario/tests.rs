@@ -1281,7 +1281,7 @@ fn the_board_reception_model_and_its_keys() {
 fn ir_sampling_and_latency_keys() {
     let board = "media.rab.reception=\"board\"";
     assert_eq!(ok(BASE, &[]).world.ir.sample_period_s, 0.0);
-    assert_eq!(ok(BASE, &[board]).world.ir.sample_period_s, 0.0);
+    assert_eq!(ok(BASE, &[board]).world.ir.sample_period_s, 0.05);
     assert_eq!(ok(BASE, &[board, "sensors.ir.sample_period_s=0"]).world.ir.sample_period_s, 0.0);
     assert_eq!(ok(BASE, &["sensors.ir.sample_period_s=0.01"]).world.ir.sample_period_s, 0.01);
     let s = ok(BASE, &[]);

@@ -3,7 +3,7 @@
 
 use wallfollow_control::{
     AvoidParams, BraitenbergParams, FollowerParams, LostParams, MirrorFilter, PathParams, PursuitParams,
-    RobotId, Side, TargetTrackerParams, WallFollowParams,
+    RobotId, Side, TargetTrackerParams, WallFollowParams, epuck,
 };
 
 use crate::metrics::Role;
@@ -335,7 +335,7 @@ pub(crate) fn build(
     // the e-puck2 samples its IR at 20 Hz when it works with the board (epuck.rs);
     // the ideal model keeps a reading every control period
     ir.sample_period_s = ir_period.unwrap_or(match rab.reception {
-        RabReception::Board(_) => 0.0,
+        RabReception::Board(_) => epuck::IR_SLOW_UPDATE_PERIOD_S,
         RabReception::Ideal => 0.0,
     });
 
