@@ -247,7 +247,9 @@ enum Report {
     },
     /// Beyond the paper (issue #5): the paper's follower against pursuit + gated,
     /// path + farther and path + gated on paper-fig5, and convoys of growing length;
-    /// writes DOCS/compare.md and DOCS/figures/compare-*.svg. Exits 1 if a target is missed.
+    /// the designs on paper-fig5 and the arenas again on the board reception model
+    /// (same seeds); writes DOCS/compare.md and DOCS/figures/compare-*.svg. Exits 1 if
+    /// a target (the ideal model's) is missed.
     Compare {
         /// Directory holding paper-fig5.toml, convoy-10.toml and arenas/ (the arenas of
         /// our own).

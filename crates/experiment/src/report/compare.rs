@@ -1,7 +1,9 @@
 //! `wallfollow report compare` (issue #5): the paper's follower (pursuit + farther
 //! filter) against pursuit + gated, path + farther and path + gated on paper-fig5
 //! over several seeds, and convoys of growing length (string gains against N), with
-//! the targets of the issue checked. Writes docs/compare.md and its figures.
+//! the targets of the issue checked; the designs on paper-fig5 and the arenas again
+//! on the board reception model, same seeds (issue #16, items 4 and 6). Writes
+//! docs/compare.md and its figures.
 
 use crate::metrics::{self, ConvoyMetrics};
 use crate::report::ReportError;
@@ -70,6 +72,12 @@ pub const ARENAS: [&str; 5] = ["curved-room", "pillars", "thin-wall", "acute-45"
 /// The designs run on the arenas of our own: the paper's and path + gated.
 const ARENA_DESIGNS: [usize; 2] = [0, 3];
 
+/// On the board model, path + gated once more with the tracker's blend correction
+/// (`tracker.blended = true`, issue #16 item 6): what adapting the tracker to one
+/// blended reading per frame does.
+pub const ADAPTED: (&str, &str) =
+    ("path + gated, tracker correcting the blend", "robots.follower.track.tracker.blended");
+
 /// The runs behind the comparison.
 #[derive(Debug, Clone)]
 pub struct Comparison {
@@ -84,6 +92,13 @@ pub struct Comparison {
     /// Per arena of [`ARENAS`], per design of `ARENA_DESIGNS` (the paper's, path +
     /// gated), the runs per seed.
     pub arenas: Vec<Vec<Vec<RunResult>>>,
+    /// The same paper-fig5 runs per design with the board reception model
+    /// (`media.rab.reception = "board"`, same seeds; empty if not run), then path +
+    /// gated with the [`ADAPTED`] tracker.
+    pub board_fig5: Vec<Vec<RunResult>>,
+    /// The same arena runs with the board reception model, each arena's designs
+    /// followed by path + gated with the [`ADAPTED`] tracker (empty if not run).
+    pub board_arenas: Vec<Vec<Vec<RunResult>>>,
 }
 
 fn design_overrides(mode: &str, filter: &str) -> Vec<Override> {
@@ -101,16 +116,72 @@ fn truncated(s: &Scenario, n: usize) -> Scenario {
     t
 }
 
-/// Runs the comparison: paper-fig5 per design and convoy-10 truncated to each length.
+/// Runs the comparison: paper-fig5 per design and convoy-10 truncated to each
+/// length, the limits of path + gated and the arenas of our own, all on the ideal
+/// reception model, and the designs on paper-fig5 and the arenas again on the board
+/// model (the same seeds), as `report paper` does.
 pub fn run_comparison(scenarios: &Path, seeds: &[u64], lengths: &[usize]) -> Result<Comparison, ReportError> {
+    run_comparison_with(scenarios, seeds, lengths, true)
+}
+
+/// [`run_comparison`], with the board model's runs only if `board`.
+pub fn run_comparison_with(
+    scenarios: &Path,
+    seeds: &[u64],
+    lengths: &[usize],
+    board: bool,
+) -> Result<Comparison, ReportError> {
     let fig5 = scenarios.join("paper-fig5.toml");
     let convoy = scenarios.join("convoy-10.toml");
-    let mut jobs = Vec::new();
-    for (_, mode, filter) in DESIGNS {
-        for &seed in seeds {
-            jobs.push(scenario::load(&fig5, &design_overrides(mode, filter), Some(seed))?);
+    let board_set = super::paper::board_overrides();
+    let adapted = || {
+        let mut o = design_overrides("path", "gated");
+        o.extend_from_slice(&board_set);
+        o.push(Override { path: ADAPTED.1.into(), value: "true".into() });
+        o
+    };
+    let fig5_jobs = |extra: &[Override], more: Option<Vec<Override>>| -> Result<Vec<Scenario>, ReportError> {
+        let mut jobs = Vec::new();
+        let mut sets: Vec<Vec<Override>> = DESIGNS
+            .iter()
+            .map(|(_, mode, filter)| {
+                let mut o = design_overrides(mode, filter);
+                o.extend_from_slice(extra);
+                o
+            })
+            .collect();
+        sets.extend(more);
+        for o in &sets {
+            for &seed in seeds {
+                jobs.push(scenario::load(&fig5, o, Some(seed))?);
+            }
         }
-    }
+        Ok(jobs)
+    };
+    let arena_jobs =
+        |extra: &[Override], more: Option<Vec<Override>>| -> Result<Vec<Scenario>, ReportError> {
+            let mut jobs = Vec::new();
+            for arena in ARENAS {
+                let path = scenarios.join("arenas").join(format!("{arena}.toml"));
+                let mut sets: Vec<Vec<Override>> = ARENA_DESIGNS
+                    .iter()
+                    .map(|&d| {
+                        let (_, mode, filter) = DESIGNS[d];
+                        let mut o = design_overrides(mode, filter);
+                        o.extend_from_slice(extra);
+                        o
+                    })
+                    .collect();
+                sets.extend(more.clone());
+                for o in &sets {
+                    for &seed in seeds {
+                        jobs.push(scenario::load(&path, o, Some(seed))?);
+                    }
+                }
+            }
+            Ok(jobs)
+        };
+    let mut jobs = fig5_jobs(&[], None)?;
     for &n in lengths {
         for &seed in seeds {
             jobs.push(truncated(&scenario::load(&convoy, &[], Some(seed))?, n));
@@ -123,14 +194,10 @@ pub fn run_comparison(scenarios: &Path, seeds: &[u64], lengths: &[usize]) -> Res
             jobs.push(scenario::load(&fig5, &o, Some(seed))?);
         }
     }
-    for arena in ARENAS {
-        let path = scenarios.join("arenas").join(format!("{arena}.toml"));
-        for d in ARENA_DESIGNS {
-            let (_, mode, filter) = DESIGNS[d];
-            for &seed in seeds {
-                jobs.push(scenario::load(&path, &design_overrides(mode, filter), Some(seed))?);
-            }
-        }
+    jobs.extend(arena_jobs(&[], None)?);
+    if board {
+        jobs.extend(fig5_jobs(&board_set, Some(adapted()))?);
+        jobs.extend(arena_jobs(&board_set, Some(adapted()))?);
     }
     let results: Vec<RunResult> = jobs.par_iter().map(|s| simulate(s, 1)).collect::<Result<_, _>>()?;
     let k = seeds.len();
@@ -138,9 +205,115 @@ pub fn run_comparison(scenarios: &Path, seeds: &[u64], lengths: &[usize]) -> Res
     let fig5 = (0..DESIGNS.len()).filter_map(|_| chunks.next()).collect();
     let convoys = lengths.iter().filter_map(|&n| chunks.next().map(|c| (n, c))).collect();
     let limits = (0..LIMITS.len()).filter_map(|_| chunks.next()).collect();
-    let arenas =
-        ARENAS.iter().map(|_| ARENA_DESIGNS.iter().filter_map(|_| chunks.next()).collect()).collect();
-    Ok(Comparison { seeds: seeds.to_vec(), fig5, convoys, limits, arenas })
+    let arenas_of =
+        |chunks: &mut dyn Iterator<Item = Vec<RunResult>>, per_arena: usize| -> Vec<Vec<Vec<RunResult>>> {
+            ARENAS.iter().map(|_| (0..per_arena).filter_map(|_| chunks.next()).collect()).collect()
+        };
+    let arenas = arenas_of(&mut chunks, ARENA_DESIGNS.len());
+    let (board_fig5, board_arenas) = if board {
+        let f: Vec<Vec<RunResult>> = (0..DESIGNS.len() + 1).filter_map(|_| chunks.next()).collect();
+        (f, arenas_of(&mut chunks, ARENA_DESIGNS.len() + 1))
+    } else {
+        (Vec::new(), Vec::new())
+    };
+    Ok(Comparison { seeds: seeds.to_vec(), fig5, convoys, limits, arenas, board_fig5, board_arenas })
+}
+
+/// The table of the four designs on paper-fig5 (`fig5`: per design, per seed).
+fn design_table(md: &mut String, fig5: &[Vec<RunResult>], labels: &[&str]) {
+    let _ = write!(md, "| follower |");
+    for label in labels {
+        let _ = write!(md, " {label} |");
+    }
+    let _ = writeln!(md, "\n|---{}|", "|---".repeat(labels.len()));
+    for key in ROWS {
+        let scale = metrics::metric(key).scale;
+        // contacts: the largest over seeds and both robots, the rest means
+        let title = if key == "contacts" { format!("{} (largest)", titled(key)) } else { titled(key) };
+        let _ = write!(md, "| {title} |");
+        for runs in fig5 {
+            let v = vals(runs, "follower", key);
+            if key == "contacts" {
+                let _ = write!(md, " {} |", max(&v).max(max(&vals(runs, "leader", key))));
+            } else {
+                let _ = write!(md, " {:.2} |", mean(&v) * scale);
+            }
+        }
+        let _ = writeln!(md);
+        if key == "zigzag_rms_m" {
+            let _ = write!(md, "| {LEADER_ZIGZAG} |");
+            for runs in fig5 {
+                let _ = write!(md, " {:.2} |", mean(&vals(runs, "leader", key)) * scale);
+            }
+            let _ = writeln!(md);
+        }
+    }
+}
+
+/// The designs on paper-fig5 and the arenas again, on the board reception model
+/// (the same seeds; the targets below are the ideal model's).
+fn board_section(md: &mut String, c: &Comparison) {
+    let _ = writeln!(
+        md,
+        "## The board model\n\nThe same runs with `media.rab.reception = \"board\"`: one blended reading \
+         per decoded frame, collisions, the e-puck2's IR at 20 Hz \
+         ([model.md](model.md#the-board-reception-model)); the same seeds, mean over seeds (contacts: \
+         largest). A mirror no longer arrives as a separate copy for the gated tracker to reject: it \
+         pulls the one reading of each frame toward the wall. The last column is path + gated with the \
+         tracker correcting each reading by the blend it predicts (`tracker.blended = true`; \
+         [model.md](model.md#the-board-model-measured)); the other gated columns use the tracker as on \
+         the ideal model, which expects separate copies.\n"
+    );
+    let mut labels: Vec<&str> = DESIGNS.iter().map(|d| d.0).collect();
+    labels.push(ADAPTED.0);
+    design_table(md, &c.board_fig5, &labels);
+    if let Some(pg) = c.board_fig5.get(3) {
+        let _ = writeln!(
+            md,
+            "\npath + gated: zigzag {:.2} mm, its leader's own {:.2} mm.\n",
+            mean(&vals(pg, "follower", "zigzag_rms_m")) * 1e3,
+            mean(&vals(pg, "leader", "zigzag_rms_m")) * 1e3
+        );
+    }
+    if !c.board_arenas.is_empty() {
+        let _ = writeln!(md, "### Arenas of our own (board model)\n");
+        let mut labels: Vec<&str> = ARENA_DESIGNS.iter().map(|&d| DESIGNS[d].0).collect();
+        labels.push(ADAPTED.0);
+        arena_table(md, &c.board_arenas, &labels);
+        let _ = writeln!(md);
+    }
+}
+
+/// The table of the arenas of our own (`arenas`: per arena, per design of
+/// `ARENA_DESIGNS`, per seed).
+fn arena_table(md: &mut String, arenas: &[Vec<Vec<RunResult>>], labels: &[&str]) {
+    let _ = writeln!(
+        md,
+        "| arena | follower | contacts, follower | contacts, leader | laps, follower / leader | {} | {} |\n\
+         |---|---|---|---|---|---|---|",
+        titled("path_deviation_rms_m"),
+        titled("target_lost_fraction")
+    );
+    for (arena, designs) in ARENAS.iter().zip(arenas) {
+        for (label, runs) in labels.iter().zip(designs) {
+            let laps_share = runs
+                .iter()
+                .map(|r| {
+                    let l = r.metric("leader", "laps").unwrap_or(f64::NAN);
+                    r.metric("follower", "laps").unwrap_or(f64::NAN) / l.max(1e-9)
+                })
+                .fold(f64::INFINITY, f64::min);
+            let _ = writeln!(
+                md,
+                "| {arena} | {label} | {} | {} | {:.2} | {:.1} | {:.1} |",
+                max(&vals(runs, "follower", "contacts")),
+                max(&vals(runs, "leader", "contacts")),
+                laps_share,
+                mean(&vals(runs, "follower", "path_deviation_rms_m")) * 1e3,
+                max(&vals(runs, "follower", "target_lost_fraction")) * 100.0
+            );
+        }
+    }
 }
 
 fn vals(runs: &[RunResult], robot: &str, key: &str) -> Vec<f64> {
@@ -189,33 +362,8 @@ pub fn write_comparison(
          mean over seeds (contacts: largest). Metric definitions: [model.md](model.md#metrics).\n",
         seeds.join(", ")
     );
-    let _ = write!(md, "| follower |");
-    for (label, _, _) in DESIGNS {
-        let _ = write!(md, " {label} |");
-    }
-    let _ = writeln!(md, "\n|---|---|---|---|---|");
-    for key in ROWS {
-        let scale = metrics::metric(key).scale;
-        // contacts: the largest over seeds and both robots, the rest means
-        let title = if key == "contacts" { format!("{} (largest)", titled(key)) } else { titled(key) };
-        let _ = write!(md, "| {title} |");
-        for runs in &c.fig5 {
-            let v = vals(runs, "follower", key);
-            if key == "contacts" {
-                let _ = write!(md, " {} |", max(&v).max(max(&vals(runs, "leader", key))));
-            } else {
-                let _ = write!(md, " {:.2} |", mean(&v) * scale);
-            }
-        }
-        let _ = writeln!(md);
-        if key == "zigzag_rms_m" {
-            let _ = write!(md, "| {LEADER_ZIGZAG} |");
-            for runs in &c.fig5 {
-                let _ = write!(md, " {:.2} |", mean(&vals(runs, "leader", key)) * scale);
-            }
-            let _ = writeln!(md);
-        }
-    }
+    let labels: Vec<&str> = DESIGNS.iter().map(|d| d.0).collect();
+    design_table(&mut md, &c.fig5, &labels);
     let _ = writeln!(
         md,
         "\nThe follower's zigzag is measured against the leader's trail, which wiggles itself: the \
@@ -331,35 +479,12 @@ pub fn write_comparison(
          gated (one leader, one follower; contacts: largest; laps: the follower's smallest share of its \
          leader's; target lost: largest; path deviation: mean).\n"
     );
-    let _ = writeln!(
-        md,
-        "| arena | follower | contacts, follower | contacts, leader | laps, follower / leader | {} | {} |\n\
-         |---|---|---|---|---|---|---|",
-        titled("path_deviation_rms_m"),
-        titled("target_lost_fraction")
-    );
-    for (arena, designs) in ARENAS.iter().zip(&c.arenas) {
-        for (d, runs) in ARENA_DESIGNS.iter().zip(designs) {
-            let laps_share = runs
-                .iter()
-                .map(|r| {
-                    let l = r.metric("leader", "laps").unwrap_or(f64::NAN);
-                    r.metric("follower", "laps").unwrap_or(f64::NAN) / l.max(1e-9)
-                })
-                .fold(f64::INFINITY, f64::min);
-            let _ = writeln!(
-                md,
-                "| {arena} | {} | {} | {} | {:.2} | {:.1} | {:.1} |",
-                DESIGNS[*d].0,
-                max(&vals(runs, "follower", "contacts")),
-                max(&vals(runs, "leader", "contacts")),
-                laps_share,
-                mean(&vals(runs, "follower", "path_deviation_rms_m")) * 1e3,
-                max(&vals(runs, "follower", "target_lost_fraction")) * 100.0
-            );
-        }
-    }
+    let arena_labels: Vec<&str> = ARENA_DESIGNS.iter().map(|&d| DESIGNS[d].0).collect();
+    arena_table(&mut md, &c.arenas, &arena_labels);
     let _ = writeln!(md);
+    if !c.board_fig5.is_empty() {
+        board_section(&mut md, c);
+    }
     // targets
     let paper_zig = mean(&vals(&c.fig5[0], "follower", "zigzag_rms_m"));
     let pg = &c.fig5[3];
@@ -399,4 +524,30 @@ pub fn write_comparison(
     let path = docs.join("compare.md");
     write_atomic(&path, md.as_bytes()).map_err(io(&path))?;
     Ok(checks)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The design table has one column per label, the board section's extra one
+    /// included, and its separator row matches.
+    #[test]
+    fn design_tables_have_a_column_per_label() {
+        for n in [4, 5] {
+            let labels: Vec<&str> = DESIGNS.iter().map(|d| d.0).chain([ADAPTED.0]).take(n).collect();
+            let mut md = String::new();
+            design_table(&mut md, &vec![Vec::new(); n], &labels);
+            let lines: Vec<&str> = md.lines().collect();
+            assert_eq!(lines[0].matches('|').count(), n + 2, "{}", lines[0]);
+            assert_eq!(lines[1], format!("|---{}|", "|---".repeat(n)));
+            assert!(lines[2..].iter().all(|l| l.matches('|').count() == n + 2), "{md}");
+        }
+        let mut md = String::new();
+        let labels = [DESIGNS[0].0, DESIGNS[3].0, ADAPTED.0];
+        let runs = vec![vec![Vec::new(); 3]; ARENAS.len()];
+        arena_table(&mut md, &runs, &labels);
+        assert_eq!(md.lines().count(), 2 + 3 * ARENAS.len(), "{md}");
+        assert!(md.contains(&format!("| acute-37 | {} |", ADAPTED.0)), "{md}");
+    }
 }
