@@ -35,7 +35,7 @@ use motion::{Move, WorldView};
 use parallel::PoolRef;
 use sensing::Agent;
 use step::Outcome;
-use wallfollow_control::{Controller, Decision, Mode, RobotId, WheelCommand};
+use wallfollow_control::{Controller, Decision, Mode, Readings, RobotId, WheelCommand};
 use wire::Epuck2Wire;
 
 /// A robot's controller, as the simulator holds it.
@@ -350,6 +350,35 @@ impl Simulation {
     /// What robot `i` received in the last step, with provenance.
     pub fn detections(&self, i: usize) -> &[Detection] {
         &self.agents[i].detections
+    }
+
+    /// What robot `i`'s controller was handed in the last step, exactly: the raw
+    /// IR values ps0..ps7 and the range & bearing readings in delivery order,
+    /// after the wire ([`Self::set_wire`]) if there is one (so they may differ from
+    /// [`Self::detections`]' readings, which are the world's). Before the first
+    /// step: zero IR and no readings. `dt_s` is the control period, s.
+    ///
+    /// # Panics
+    /// If `i` is not a robot's index.
+    pub fn readings(&self, i: usize) -> Readings<'_> {
+        Readings {
+            dt_s: self.dt_s,
+            ir_raw: self.states[i].ir_raw,
+            rab: self.agents[i].readings(),
+            self_id: i as RobotId,
+        }
+    }
+
+    /// Replaces robot `i`'s controller from the next step on and returns the one
+    /// it had (a program that drives one robot from outside, such as the Python
+    /// bindings, puts its own controller there). The robot's noise streams and
+    /// state are untouched, so a controller that decides as the old one did gives
+    /// the same run.
+    ///
+    /// # Panics
+    /// If `i` is not a robot's index.
+    pub fn set_controller(&mut self, i: usize, controller: BoxedController) -> BoxedController {
+        std::mem::replace(&mut self.agents[i].controller, controller)
     }
 
     /// The board model's register-level view of what robot `i` received in the last

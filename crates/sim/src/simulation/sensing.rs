@@ -102,6 +102,12 @@ impl Agent {
         self.pending_head = (self.pending_head + 1) % self.pending.len();
         applied
     }
+
+    /// The range & bearing readings handed to the controller in the last step
+    /// (after the wire).
+    pub fn readings(&self) -> &[RabReading] {
+        &self.readings
+    }
 }
 
 thread_local! {

@@ -5,6 +5,7 @@ mod alloc;
 mod common;
 mod corners;
 mod determinism;
+mod external;
 mod extreme;
 mod leader;
 mod symmetry;
