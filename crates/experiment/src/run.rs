@@ -395,40 +395,79 @@ pub const DETECTIONS_COLUMNS: [&str; 11] = [
     "steered",
 ];
 
-/// A CSV writer of the logs: the `csv` crate with `\n` line ends, fields quoted
-/// only when they must be (a name holding a comma, a quote or a line break), so
-/// names round-trip whatever they hold.
-fn log_writer(path: &Path) -> Result<csv::Writer<AtomicFile>, RunError> {
-    let file = AtomicFile::create(path).map_err(io_err(path))?;
-    Ok(csv::WriterBuilder::new().terminator(csv::Terminator::Any(b'\n')).from_writer(file))
-}
-
 fn csv_err(path: &Path) -> impl FnOnce(csv::Error) -> RunError + '_ {
     move |e| RunError::Io { path: path.to_path_buf(), source: e.into() }
 }
 
-/// The logs streamed during a run.
-struct Logs {
-    traj: csv::Writer<AtomicFile>,
-    det: csv::Writer<AtomicFile>,
-    ir: csv::Writer<AtomicFile>,
+/// The logs streamed during a run: into temporary files of the output directory
+/// (`W` = [`AtomicFile`]) or into memory ([`simulate_logged`]), the same bytes.
+struct Logs<W: Write> {
+    traj: csv::Writer<W>,
+    det: csv::Writer<W>,
+    ir: csv::Writer<W>,
     traj_path: PathBuf,
     det_path: PathBuf,
     ir_path: PathBuf,
 }
 
-impl Logs {
+impl Logs<AtomicFile> {
     fn create(dir: &Path) -> Result<Self, RunError> {
         let traj_path = dir.join("trajectory.csv");
         let det_path = dir.join("detections.csv");
         let ir_path = dir.join(wallfollow_runlog::files::IR);
-        let mut traj = log_writer(&traj_path)?;
-        let mut det = log_writer(&det_path)?;
-        let mut ir = log_writer(&ir_path)?;
-        traj.write_record(TRAJECTORY_COLUMNS).map_err(csv_err(&traj_path))?;
-        det.write_record(DETECTIONS_COLUMNS).map_err(csv_err(&det_path))?;
-        ir.write_record(IR_COLUMNS).map_err(csv_err(&ir_path))?;
-        Ok(Logs { traj, det, ir, traj_path, det_path, ir_path })
+        let file = |p: &Path| AtomicFile::create(p).map_err(io_err(p));
+        let (traj, det, ir) = (file(&traj_path)?, file(&det_path)?, file(&ir_path)?);
+        Logs::with_writers([traj, det, ir], [traj_path, det_path, ir_path])
+    }
+
+    /// The three logs, whole, still to be committed.
+    fn finish(self) -> Result<[AtomicFile; 3], RunError> {
+        self.into_inner()
+    }
+}
+
+impl Logs<Vec<u8>> {
+    fn in_memory() -> Result<Self, RunError> {
+        let names = ["trajectory.csv", "detections.csv", wallfollow_runlog::files::IR];
+        Logs::with_writers([Vec::new(), Vec::new(), Vec::new()], names.map(PathBuf::from))
+    }
+
+    /// The three logs' bytes.
+    fn into_bytes(self) -> Result<RunLogs, RunError> {
+        let [trajectory_csv, detections_csv, ir_csv] = self.into_inner()?;
+        Ok(RunLogs { trajectory_csv, detections_csv, ir_csv })
+    }
+}
+
+impl<W: Write> Logs<W> {
+    /// The logs' CSV writers on `[trajectory, detections, ir]` (`\n` line ends,
+    /// fields quoted only when they must be: a name holding a comma, a quote or a
+    /// line break, so names round-trip whatever they hold), headers written; the
+    /// paths name them in errors.
+    fn with_writers(writers: [W; 3], paths: [PathBuf; 3]) -> Result<Self, RunError> {
+        let [traj, det, ir] =
+            writers.map(|w| csv::WriterBuilder::new().terminator(csv::Terminator::Any(b'\n')).from_writer(w));
+        let [traj_path, det_path, ir_path] = paths;
+        let mut logs = Logs { traj, det, ir, traj_path, det_path, ir_path };
+        logs.traj.write_record(TRAJECTORY_COLUMNS).map_err(csv_err(&logs.traj_path))?;
+        logs.det.write_record(DETECTIONS_COLUMNS).map_err(csv_err(&logs.det_path))?;
+        logs.ir.write_record(IR_COLUMNS).map_err(csv_err(&logs.ir_path))?;
+        Ok(logs)
+    }
+
+    /// The three writers' outputs, flushed.
+    fn into_inner(self) -> Result<[W; 3], RunError> {
+        let traj = self
+            .traj
+            .into_inner()
+            .map_err(|e| RunError::Io { path: self.traj_path, source: e.into_error() })?;
+        let det = self
+            .det
+            .into_inner()
+            .map_err(|e| RunError::Io { path: self.det_path, source: e.into_error() })?;
+        let ir =
+            self.ir.into_inner().map_err(|e| RunError::Io { path: self.ir_path, source: e.into_error() })?;
+        Ok([traj, det, ir])
     }
 
     fn write_state(&mut self, sim: &Simulation, names: &[String], t: f64) -> Result<(), RunError> {
@@ -496,21 +535,18 @@ impl Logs {
         }
         Ok(())
     }
+}
 
-    /// The three logs, whole, still to be committed.
-    fn finish(self) -> Result<[AtomicFile; 3], RunError> {
-        let traj = self
-            .traj
-            .into_inner()
-            .map_err(|e| RunError::Io { path: self.traj_path, source: e.into_error() })?;
-        let det = self
-            .det
-            .into_inner()
-            .map_err(|e| RunError::Io { path: self.det_path, source: e.into_error() })?;
-        let ir =
-            self.ir.into_inner().map_err(|e| RunError::Io { path: self.ir_path, source: e.into_error() })?;
-        Ok([traj, det, ir])
-    }
+/// The logs of a run in memory ([`simulate_logged`]), each byte for byte the file
+/// [`run_to_dir`] writes.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RunLogs {
+    /// trajectory.csv ([`TRAJECTORY_COLUMNS`]).
+    pub trajectory_csv: Vec<u8>,
+    /// detections.csv ([`DETECTIONS_COLUMNS`]).
+    pub detections_csv: Vec<u8>,
+    /// ir.csv ([`IR_COLUMNS`]).
+    pub ir_csv: Vec<u8>,
 }
 
 /// Stable name of a provenance kind in logs.
@@ -525,7 +561,28 @@ pub fn provenance_name(p: &Provenance) -> &'static str {
 
 /// Runs a scenario in memory (no files): metrics and paths.
 pub fn simulate(s: &Scenario, threads: usize) -> Result<RunResult, RunError> {
-    run_inner(s, threads, None, true, &AtomicBool::new(false), u64::MAX, &mut |_| (), None)
+    run_inner::<Vec<u8>>(s, threads, None, true, &AtomicBool::new(false), u64::MAX, &mut |_| (), None)
+}
+
+/// [`simulate`] with the logs: the result (paths recorded) and trajectory.csv,
+/// detections.csv and ir.csv in memory, byte for byte what [`run_to_dir`] writes
+/// for the same scenario ([`world_json`] is its world.json). Refuses before
+/// running, as [`run_to_dir`] does, logs estimated larger than
+/// `max_output_bytes` ([`RunError::TooLarge`]); stops early with
+/// [`RunError::Interrupted`] once `stop` is set (checked before every step).
+pub fn simulate_logged(
+    s: &Scenario,
+    threads: usize,
+    max_output_bytes: u64,
+    stop: &AtomicBool,
+) -> Result<(RunResult, RunLogs), RunError> {
+    let estimate = estimate_output(s);
+    if estimate.total() > max_output_bytes {
+        return Err(RunError::TooLarge { estimate, limit: max_output_bytes });
+    }
+    let mut logs = Logs::in_memory()?;
+    let result = run_inner(s, threads, Some(&mut logs), true, stop, u64::MAX, &mut |_| (), None)?;
+    Ok((result, logs.into_bytes()?))
 }
 
 /// A run driven from outside the simulator: some robots' controllers replaced
@@ -594,14 +651,14 @@ pub fn simulate_steps(
     max_steps: u64,
     after_step: &mut dyn FnMut(&Simulation),
 ) -> Result<RunResult, RunError> {
-    run_inner(s, threads, None, true, &AtomicBool::new(false), max_steps, after_step, None)
+    run_inner::<Vec<u8>>(s, threads, None, true, &AtomicBool::new(false), max_steps, after_step, None)
 }
 
 #[allow(clippy::too_many_arguments)] // one private loop, each caller names its arguments
-fn run_inner(
+fn run_inner<W: Write>(
     s: &Scenario,
     threads: usize,
-    mut logs: Option<&mut Logs>,
+    mut logs: Option<&mut Logs<W>>,
     record_paths: bool,
     stop: &AtomicBool,
     max_steps: u64,

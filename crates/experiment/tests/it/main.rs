@@ -3,6 +3,7 @@
 
 mod convoy;
 mod ir_leader;
+mod logged;
 mod non_finite;
 mod oracle;
 mod own_arenas;
