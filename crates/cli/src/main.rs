@@ -43,6 +43,8 @@ Examples:
       one leader following walls (paper Fig. 4); plot in out/fig4/trajectory.svg
   wallfollow run scenarios/paper-fig4.toml --out out/r6 --set robots.leader.wall_follow.distance_m=0.06
   wallfollow validate scenarios/paper-fig4.toml
+  wallfollow view out/fig4
+      a self-contained replay of the run in out/fig4/replay.html
   wallfollow sweep sweeps/paper-mirror.toml --out out/mirror
       a parameter sweep over seeds, in parallel and resumable (docs/campaigns.md)
 
@@ -182,6 +184,19 @@ enum Command {
         /// sensor reply before it). Repeatable. See docs/robots.md.
         #[arg(long = "fault", value_name = "NAME=SPEC")]
         faults: Vec<String>,
+    },
+    /// Write a run's replay page: one self-contained HTML file (no network; open
+    /// it from disk) with the arena, the robots and their trails, modes,
+    /// detections and IR, and the run's metrics (crates/view/README.md). Given a
+    /// sweep's directory (run with --keep-runs), writes every kept run's replay and
+    /// an index page of the results table.
+    View {
+        /// A run directory (the --out of `run`, `robot` or `fake-epuck`), or a
+        /// sweep's --out directory.
+        dir: PathBuf,
+        /// The page [default: DIR/replay.html; for a sweep DIR/index.html].
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
     },
     /// Check a scenario (with overrides) without running it.
     Validate {
@@ -391,6 +406,11 @@ fn exit_code(e: &anyhow::Error) -> u8 {
             .or_else(|| cause.downcast_ref::<RunError>().map(RunError::kind))
             .or_else(|| cause.downcast_ref::<DriveError>().map(DriveError::kind))
             .or_else(|| cause.downcast_ref::<FakeError>().map(FakeError::kind))
+            .or_else(|| {
+                cause
+                    .downcast_ref::<wallfollow_view::ViewError>()
+                    .map(|e| if e.is_input() { ErrorKind::Input } else { ErrorKind::Failure })
+            })
     });
     if kind == Some(ErrorKind::Input) { 2 } else { 1 }
 }
@@ -596,6 +616,22 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 report.commands.len(),
                 out.join("summary.json").display()
             );
+            Ok(())
+        }
+        Command::View { dir, out } => {
+            if wallfollow_view::is_sweep_dir(&dir) {
+                let ix = wallfollow_view::write_sweep_index(&dir, out.as_deref())?;
+                println!("wrote {} ({} runs, {} replays)", ix.path.display(), ix.rows, ix.replays);
+            } else {
+                let w = wallfollow_view::write_replay(&dir, out.as_deref())?;
+                println!(
+                    "wrote {} ({}, {} poses, {} detections)",
+                    w.path.display(),
+                    wallfollow_experiment::run::human_bytes(w.bytes as u64),
+                    w.poses,
+                    w.detections
+                );
+            }
             Ok(())
         }
         Command::Validate { scenario, set } => {

@@ -16,3 +16,4 @@ mod overrides;
 mod robot;
 mod robust;
 mod sweep;
+mod view;
