@@ -13,7 +13,7 @@
 #![warn(missing_docs)]
 
 use std::fs::{self, File};
-use std::io::{self, Write};
+use std::io::{self, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -84,6 +84,14 @@ impl Write for AtomicFile {
     }
     fn flush(&mut self) -> io::Result<()> {
         self.file().flush()
+    }
+}
+
+/// Seeking moves within the temporary file (writers of formats that patch a length
+/// or an offset after the data, such as MCAP's chunk headers, need it).
+impl Seek for AtomicFile {
+    fn seek(&mut self, pos: SeekFrom) -> io::Result<u64> {
+        self.file().seek(pos)
     }
 }
 
@@ -198,6 +206,19 @@ mod tests {
         }
         assert_eq!(fs::read(&p).unwrap(), b"old");
         assert_eq!(d.names(), ["f.txt"]);
+    }
+
+    #[test]
+    fn seeking_patches_the_temporary_file() {
+        let d = Dir::new("seek");
+        let p = d.0.join("f.bin");
+        let mut f = AtomicFile::create(&p).unwrap();
+        f.write_all(b"0000tail").unwrap();
+        assert_eq!(f.seek(SeekFrom::Start(0)).unwrap(), 0);
+        f.write_all(b"head").unwrap();
+        assert_eq!(f.seek(SeekFrom::End(0)).unwrap(), 8);
+        f.commit().unwrap();
+        assert_eq!(fs::read(&p).unwrap(), b"headtail");
     }
 
     #[test]
