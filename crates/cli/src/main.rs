@@ -198,6 +198,19 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         out: Option<PathBuf>,
     },
+    /// Export a run directory (`run`, `robot` or `fake-epuck` --out DIR) to
+    /// another tool's format. `--mcap FILE`: an MCAP file with JSON channels
+    /// (poses, transforms, modes, detections with their provenance and rays, IR
+    /// readings, the walls and robots as a 3D scene) that Foxglove and Lichtblick
+    /// open (docs/mcap.md). The same run gives the same bytes; FILE is replaced
+    /// only when the whole file is written.
+    Export {
+        /// The run directory.
+        run_dir: PathBuf,
+        /// The MCAP file to write.
+        #[arg(long, value_name = "FILE", required = true)]
+        mcap: PathBuf,
+    },
     /// Check a scenario (with overrides) without running it.
     Validate {
         /// The scenario file (TOML).
@@ -395,6 +408,22 @@ fn stop_on_signals() -> std::io::Result<Arc<AtomicBool>> {
 
 /// Input errors exit with 2, everything else with 1: the kind of the first library
 /// error in the chain (an error of the binary's own is a failure).
+/// Bad input of `export` (the run directory, or FILE not writable) is exit 2; a
+/// failure while writing (disk full) exit 1.
+#[cfg(feature = "mcap")]
+fn export_error_kind(cause: &(dyn std::error::Error + 'static)) -> Option<ErrorKind> {
+    if cause.downcast_ref::<wallfollow_runlog::RunLogError>().is_some() {
+        return Some(ErrorKind::Input);
+    }
+    let e = cause.downcast_ref::<wallfollow_mcap::ExportError>()?;
+    Some(if e.is_input() { ErrorKind::Input } else { ErrorKind::Failure })
+}
+
+#[cfg(not(feature = "mcap"))]
+fn export_error_kind(_cause: &(dyn std::error::Error + 'static)) -> Option<ErrorKind> {
+    None
+}
+
 fn exit_code(e: &anyhow::Error) -> u8 {
     let kind = e.chain().find_map(|cause| {
         cause
@@ -411,6 +440,7 @@ fn exit_code(e: &anyhow::Error) -> u8 {
                     .downcast_ref::<wallfollow_view::ViewError>()
                     .map(|e| if e.is_input() { ErrorKind::Input } else { ErrorKind::Failure })
             })
+            .or_else(|| export_error_kind(cause))
     });
     if kind == Some(ErrorKind::Input) { 2 } else { 1 }
 }
@@ -634,6 +664,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
+        Command::Export { run_dir, mcap } => export_mcap(&run_dir, &mcap),
         Command::Validate { scenario, set } => {
             let set = scenario::parse_overrides(&scenario, &set)?;
             let s = scenario::load(&scenario, &set, None)?;
@@ -648,6 +679,27 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+/// `wallfollow export RUN_DIR --mcap FILE`.
+#[cfg(feature = "mcap")]
+fn export_mcap(run_dir: &std::path::Path, file: &std::path::Path) -> anyhow::Result<()> {
+    let log = wallfollow_runlog::RunLog::read(run_dir)?;
+    let stats = wallfollow_mcap::export(&log, file)?;
+    println!(
+        "{}: {} messages on {} channels, {} bytes",
+        file.display(),
+        stats.messages,
+        stats.topics.len(),
+        stats.bytes
+    );
+    Ok(())
+}
+
+/// `wallfollow export` in a build without the `mcap` feature.
+#[cfg(not(feature = "mcap"))]
+fn export_mcap(_run_dir: &std::path::Path, _file: &std::path::Path) -> anyhow::Result<()> {
+    anyhow::bail!("this wallfollow was built without MCAP export: build it with `--features mcap`")
 }
 
 /// A flag that every SIGINT or SIGTERM sets. Unlike `run`'s, a second signal does

@@ -9,6 +9,8 @@ mod bad_input;
 mod csv_names;
 mod determinism;
 mod e2e;
+#[cfg(feature = "mcap")]
+mod export;
 mod fake_epuck;
 mod help;
 mod outputs;
