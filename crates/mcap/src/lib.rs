@@ -50,9 +50,6 @@ pub const RAY_WIDTH_M: f64 = 0.002;
 /// Why an MCAP file could not be written. Each is one line naming the file.
 #[derive(Debug, thiserror::Error)]
 pub enum ExportError {
-    /// The run directory could not be read.
-    #[error(transparent)]
-    Read(#[from] wallfollow_runlog::RunLogError),
     /// A log time cannot be an MCAP time (negative, not finite, or too large).
     #[error("{}: robot {robot}: time {t} s is not a time after the start", .path.display())]
     Time {
@@ -82,8 +79,8 @@ pub enum ExportError {
 }
 
 impl ExportError {
-    /// Whether the input is at fault (the run directory, a time in it, or an
-    /// output path that cannot be written), rather than the writing itself.
+    /// Whether the input is at fault (a time in the run, or an output path that
+    /// cannot be written), rather than the writing itself.
     pub fn is_input(&self) -> bool {
         !matches!(self, ExportError::Mcap { .. })
     }

@@ -303,7 +303,7 @@ pub fn detections() -> Value {
         "One R&B message received",
         &[
             ("index", integer("the message's index in the step")),
-            ("sender", string("the sender's name")),
+            ("sender", optional(string("the sender's name (null for one the run does not know)"))),
             ("bearing_rad", number("measured bearing, rad, counterclockwise from the heading")),
             ("range_m", number("measured range, m")),
             (
@@ -335,7 +335,13 @@ pub fn ir_readings() -> Value {
         &[
             ("timestamp", time("sim time of the step")),
             ("robot", string("the robot's name")),
-            ("values", array(number("raw counts"), "one value per sensor, IR0 to IR7")),
+            ("values", array(integer("raw counts, 0 to 4095"), "one value per sensor, ps0 to ps7")),
+            (
+                "threshold",
+                json!({
+                    "anyOf": [integer("the controller's avoidance threshold, raw counts"), { "type": "null" }]
+                }),
+            ),
         ],
     )
 }

@@ -297,3 +297,19 @@ fn a_failed_export_leaves_the_old_file_and_no_temporary() {
         fs::read_dir(&d.0).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into()).collect();
     assert!(names.iter().all(|n| !wallfollow_fsio::is_temporary(n)), "{names:?}");
 }
+
+#[test]
+fn a_time_before_the_start_is_refused_naming_the_log() {
+    let d = Dir::new("negative");
+    write_run(&d.0);
+    let traj = d.0.join("trajectory.csv");
+    let text = fs::read_to_string(&traj).unwrap().replacen("\n0.032,leader,", "\n-0.032,leader,", 1);
+    fs::write(&traj, text).unwrap();
+    let log = RunLog::read(&d.0).unwrap();
+    let out = d.0.join("neg.mcap");
+    let e = wallfollow_mcap::export(&log, &out).unwrap_err();
+    assert!(e.is_input());
+    let msg = e.to_string();
+    assert!(msg.contains("trajectory.csv") && msg.contains("leader") && msg.contains("-0.032"), "{msg}");
+    assert!(!out.exists());
+}
