@@ -591,6 +591,11 @@ pub fn simulate_logged(
 pub struct Paced<'a> {
     /// One controller per robot of the scenario, in its order.
     pub controllers: Vec<BoxedController>,
+    /// Robots (indices) whose controllers are behind a real wire: the world hands
+    /// them its readings and applies their commands unquantised, whatever the
+    /// scenario's `[media] wire` (the link's bytes quantise); the others get the
+    /// scenario's wire.
+    pub linked: Vec<usize>,
     /// Called before and after every step.
     pub pacer: &'a mut dyn Pacer,
 }
@@ -666,7 +671,14 @@ fn run_inner<W: Write>(
     paced: Option<Paced<'_>>,
 ) -> Result<RunResult, RunError> {
     let (mut sim, mut pacer) = match paced {
-        Some(p) => (Simulation::new(&s.world, p.controllers)?, Some(p.pacer)),
+        Some(p) => {
+            let mut sim = Simulation::new(&s.world, p.controllers)?;
+            sim.set_wire(s.wire);
+            for &i in p.linked.iter().filter(|&&i| i < s.world.robots.len()) {
+                sim.set_robot_wire(i, wallfollow_sim::Wire::Ideal);
+            }
+            (sim, Some(p.pacer))
+        }
         None => (build(s)?, None),
     };
     sim.set_threads(threads);

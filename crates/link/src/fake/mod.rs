@@ -487,6 +487,7 @@ pub fn run_fake(
     }
     let controllers: Vec<BoxedController> = controllers.into_iter().flatten().collect();
     let fault_log: fault::FaultLog = Arc::default();
+    let linked: Vec<usize> = shared.lock().robots.iter().map(|r| r.index).collect();
     for (slot, l) in listeners.into_iter().enumerate() {
         let name = opts.robots[slot].0.clone();
         let sh = Arc::clone(&shared);
@@ -520,7 +521,7 @@ pub fn run_fake(
     }
     let mut pacer = FakePacer { shared: Arc::clone(&shared), stop };
     let run_opts = RunOptions { threads: 1, logs: true, plots: opts.plots, ..RunOptions::default() };
-    let result = run_paced_to_dir(s, out, run_opts, Paced { controllers, pacer: &mut pacer });
+    let result = run_paced_to_dir(s, out, run_opts, Paced { controllers, linked, pacer: &mut pacer });
     let (commands, sensors, counters, proximity_modes) = {
         let mut w = shared.lock();
         w.finished = true;

@@ -114,8 +114,8 @@ pub struct Simulation {
     steps: u64,
     threads: usize,
     pool: PoolRef,
-    /// The e-puck2 wire's conversions, `None` for [`Wire::Ideal`].
-    wire: Option<Epuck2Wire>,
+    /// Per robot, the e-puck2 wire's conversions, `None` for [`Wire::Ideal`].
+    wires: Vec<Option<Epuck2Wire>>,
     /// Per-step buffers, kept to avoid allocating in the loop.
     moves: Vec<Move>,
     /// Per robot, what the conflict pass found (reused between steps).
@@ -292,7 +292,7 @@ impl Simulation {
             steps: 0,
             threads: 1,
             pool: None,
-            wire: None,
+            wires: vec![None; spec.robots.len()],
             moves: Vec::new(),
             conflict: Vec::new(),
             dirty: Vec::new(),
@@ -314,12 +314,24 @@ impl Simulation {
     /// Passes every reading handed to a controller and every wheel command it gives
     /// through `wire` ([`Wire::Ideal`] by default: the world's values as they are).
     pub fn set_wire(&mut self, wire: Wire) {
-        self.wire = Epuck2Wire::of(wire);
+        self.wires.fill(Epuck2Wire::of(wire));
     }
 
-    /// The wire between the world and the controllers.
+    /// [`Self::set_wire`] for robot `i` alone (a robot behind a real link gets
+    /// [`Wire::Ideal`]: its link's bytes quantise). Panics if there is no robot `i`.
+    pub fn set_robot_wire(&mut self, i: usize, wire: Wire) {
+        self.wires[i] = Epuck2Wire::of(wire);
+    }
+
+    /// The wire between the world and the controllers: robot 0's
+    /// ([`Self::robot_wire`]; [`Wire::Ideal`] in a world without robots).
     pub fn wire(&self) -> Wire {
-        if self.wire.is_some() { Wire::Epuck2 } else { Wire::Ideal }
+        if self.wires.is_empty() { Wire::Ideal } else { self.robot_wire(0) }
+    }
+
+    /// The wire between the world and robot `i`'s controller.
+    pub fn robot_wire(&self, i: usize) -> Wire {
+        if self.wires[i].is_some() { Wire::Epuck2 } else { Wire::Ideal }
     }
 
     /// Control period, s.

@@ -131,8 +131,9 @@ pub(super) struct SenseCtx<'a> {
     pub time_s: f64,
     /// Steps done before this one.
     pub step: u64,
-    /// What the e-puck2 wire does to readings and commands (`None`: nothing).
-    pub wire: Option<&'a Epuck2Wire>,
+    /// Per robot, what the e-puck2 wire does to readings and commands (`None`:
+    /// nothing).
+    pub wires: &'a [Option<Epuck2Wire>],
 }
 
 impl SenseCtx<'_> {
@@ -177,12 +178,13 @@ impl SenseCtx<'_> {
         agent.ir_held = ir_raw;
         agent.readings.clear();
         agent.readings.extend(agent.detections.iter().map(|d| d.reading));
-        if let Some(w) = self.wire {
+        let wire = self.wires[i].as_ref();
+        if let Some(w) = wire {
             w.readings(&mut ir_raw, &mut agent.readings);
         }
         let readings = Readings { dt_s: self.dt, ir_raw, rab: &agent.readings, self_id: i as RobotId };
         state.decision = agent.controller.step(&readings);
-        if let Some(w) = self.wire {
+        if let Some(w) = wire {
             // the command as the robot applies it; the move and any re-plan use it
             state.decision.wheels = w.wheels(state.decision.wheels);
         }

@@ -66,7 +66,7 @@ impl Simulation {
             dt,
             time_s: self.steps as f64 * dt,
             step: self.steps,
-            wire: self.wire.as_ref(),
+            wires: &self.wires,
         };
         // the view is built field by field (not `self.view()`): agents and states
         // are borrowed mutably beside it

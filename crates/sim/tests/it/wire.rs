@@ -93,3 +93,21 @@ fn ideal_hands_over_the_world_values_and_epuck2_only_quantises_them() {
     }
     assert!(a.iter().zip(&b).any(|(x, y)| x != y), "the wire changed something");
 }
+
+#[test]
+fn a_robot_can_have_a_wire_of_its_own() {
+    let walls = vec![rect(0.0, 0.0, 0.6, 0.4)];
+    let robots = vec![robot("a", Pose::new(0.2, 0.2, 0.3)), robot("b", Pose::new(0.4, 0.15, -2.0))];
+    let spec = quiet_world(walls, robots, 0.032, 5);
+    let wheels = WheelCommand { left_rad_s: 1.23456, right_rad_s: -0.98765 };
+    let rec = || boxed(Recorder { seen: Arc::default(), wheels });
+    let mut sim = Simulation::new(&spec, vec![rec(), rec()]).unwrap();
+    sim.set_wire(Wire::Epuck2);
+    sim.set_robot_wire(1, Wire::Ideal);
+    assert_eq!((sim.wire(), sim.robot_wire(0), sim.robot_wire(1)), (Wire::Epuck2, Wire::Epuck2, Wire::Ideal));
+    sim.step();
+    // robot 0's command went through the wire (whole steps/s), robot 1's did not
+    let per = 1000.0 / (2.0 * std::f64::consts::PI);
+    assert_eq!(sim.states()[0].wheels.left_rad_s, 196.0 / per);
+    assert_eq!(sim.states()[1].wheels, wheels);
+}
