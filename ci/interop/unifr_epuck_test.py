@@ -18,8 +18,9 @@ then checks against the fake's ground truth in --out:
   in real time the world goes on with the robot standing still, and a second
   client is served.
 
-Two runs: --lockstep (one world step per sensor request: packet k is step k, so
-the checks are exact per step) and real time (the WiFi firmware's streaming,
+Two runs: --lockstep (one world step per sensor request: the reply to packet k
+is what the world sensed at the start of step k, and the speeds of packet k + 1,
+sent after that reply, drive step k; so the checks are exact per step) and real time (the WiFi firmware's streaming,
 which this client reads one reply per call, so it reads stale packets).
 
 The client hard-codes port 1000 (`WifiEpuck.__init__` sets `TCP_PORT = 1000` and
@@ -219,8 +220,8 @@ def lockstep_run(args, out):
     check("lockstep: the sensors are in the client's order (the wall on the right is seen by its PROX_RIGHT_SIDE)",
           first[robot.PROX_RIGHT_SIDE] == max(first) and first[robot.PROX_RIGHT_SIDE] > first[robot.PROX_LEFT_SIDE] + 50,
           first)
-    check("lockstep: packet k is what the world sensed in step k (k + 1 steps done)",
-          all(int(r["step"]) == k + 1 for k, r in enumerate(sent)), [r["step"] for r in sent[:5]])
+    check("lockstep: packet k is what the world sensed at the start of step k (k steps done)",
+          all(int(r["step"]) == k for k, r in enumerate(sent)), [r["step"] for r in sent[:5]])
 
     n = len(sent_speeds)
     got = [(int(c["left_steps_s"]), int(c["right_steps_s"])) for c in commands]
@@ -241,14 +242,17 @@ def lockstep_run(args, out):
     acc = [0.0, 0.0]
     x, y, th = float(traj[0]["x"]), float(traj[0]["y"]), float(traj[0]["theta"])
     for k, (t, s) in enumerate(zip(traj, sent)):
-        cl, cr = sent_speeds[k]
+        # step k moves with the speeds sent after reply k (packet k + 1; after
+        # the last reply, the clean-up's zeros)
+        cl, cr = sent_speeds[k + 1] if k + 1 < len(sent_speeds) else (0, 0)
         wl, wr = cl / per_rad, cr / per_rad
         if abs(float(t["left_rad_s"]) - wl) > 6e-5 or abs(float(t["right_rad_s"]) - wr) > 6e-5 or t["mode"] != "link":
             wheel_bad.append((k, t["left_rad_s"], t["right_rad_s"], wl, wr))
-        acc[0] += wl * gain[0] * dt * per_rad
-        acc[1] += wr * gain[1] * dt * per_rad
+        # packet k: the steps of steps 0 .. k - 1
         if [int(s["left_steps"]), int(s["right_steps"])] != [wrap16(round(a)) for a in acc]:
             steps_bad.append((k, s["left_steps"], s["right_steps"], acc[:]))
+        acc[0] += wl * gain[0] * dt * per_rad
+        acc[1] += wr * gain[1] * dt * per_rad
         if k > 0:
             x, y, th = arc(x, y, th, wl * gain[0], wr * gain[1], dt, rw, axle)
             if (abs(float(t["x"]) - x) > 2e-5 or abs(float(t["y"]) - y) > 2e-5

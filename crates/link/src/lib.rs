@@ -7,4 +7,5 @@
 
 pub mod driver;
 pub mod fake;
+pub mod status;
 pub mod transport;

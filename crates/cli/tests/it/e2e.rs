@@ -172,9 +172,10 @@ fn paper_fig5_over_two_ptys_in_lockstep_shows_the_papers_behaviour() {
     assert!(f("target_lost_fraction") < 0.02, "{}", f("target_lost_fraction"));
     assert!(f("spacing_error_rms_m") < 0.06, "{}", f("spacing_error_rms_m"));
     assert!((f("laps") - m("laps")).abs() < 0.1, "follower laps {} vs leader {}", f("laps"), m("laps"));
-    // both robots were driven over their links, and told to stop at the end
+    // both robots were driven over their links (their modes are the driver's
+    // controllers', shown on the status LEDs), and told to stop at the end
     for row in csv_rows(&fake_out.join("trajectory.csv")) {
-        assert_eq!(row["mode"], "link", "{row:?}");
+        assert_ne!(row["mode"], "link", "{row:?}");
     }
     for (robot, speeds) in last_commands(&fake_out) {
         assert_eq!(speeds, (0, 0), "{robot}'s last command");

@@ -109,6 +109,9 @@ pub trait RobotLink: Send {
     /// period's sensors are wanted (WiFi asks for them in the same packet; a
     /// simulated robot in lockstep advances its world on each such request).
     fn command(&mut self, left: i16, right: i16, more: bool) -> Result<(), Fault>;
+    /// What the RGB LEDs show from the next [`Self::command`] on
+    /// ([`crate::status`]): sent with it (over sercom only when it changed).
+    fn show(&mut self, rgb: [u8; 12]);
 
     /// Zero speeds, asking for nothing.
     fn stop(&mut self) -> Result<(), Fault> {
@@ -164,6 +167,10 @@ pub struct SercomLink {
     /// R&B slots asked for in the first chain of a period: one more than the
     /// messages last period, so a steady flow takes one round trip.
     slots: usize,
+    /// What the RGB LEDs should show, and what they were last set to on this
+    /// connection.
+    leds: [u8; 12],
+    leds_sent: Option<[u8; 12]>,
 }
 
 impl SercomLink {
@@ -178,6 +185,8 @@ impl SercomLink {
             is_closed: true,
             counters: LinkCounters::default(),
             slots: 1,
+            leds: [0; 12],
+            leds_sent: None,
         };
         l.connect()?;
         Ok(l)
@@ -226,6 +235,8 @@ impl SercomLink {
         self.reader = Some(reader);
         self.pending.clear();
         self.is_closed = false;
+        // a reopened port may be a reset robot: its LEDs are set again
+        self.leds_sent = None;
         Ok(())
     }
 
@@ -447,7 +458,20 @@ impl RobotLink for SercomLink {
     }
 
     fn command(&mut self, left: i16, right: i16, _more: bool) -> Result<(), Fault> {
-        self.write(&Chain::new().with(Command::SetSpeed { left, right }).encode())
+        let mut chain = Chain::new().with(Command::SetSpeed { left, right });
+        let leds = (self.leds_sent != Some(self.leds)).then_some(self.leds);
+        if let Some(rgb) = leds {
+            chain.push(Command::SetRgb(rgb));
+        }
+        self.write(&chain.encode())?;
+        if leds.is_some() {
+            self.leds_sent = leds;
+        }
+        Ok(())
+    }
+
+    fn show(&mut self, rgb: [u8; 12]) {
+        self.leds = rgb;
     }
 
     fn recover(&mut self, deadline: Instant) -> Result<(), Fault> {
@@ -517,6 +541,8 @@ pub struct WifiLink {
     /// Malformed and truncated replies of the connections before this one.
     past: wifi::Stats,
     last_command: Instant,
+    /// What the RGB LEDs show (in every command packet).
+    leds: [u8; 12],
 }
 
 impl WifiLink {
@@ -533,6 +559,7 @@ impl WifiLink {
             write_timeouts: 0,
             past: wifi::Stats::default(),
             last_command: Instant::now(),
+            leds: [0; 12],
         };
         l.connect()?;
         Ok(l)
@@ -683,6 +710,7 @@ impl RobotLink for WifiLink {
 
     fn command(&mut self, left: i16, right: i16, more: bool) -> Result<(), Fault> {
         let mut c = wifi::Command::sensors_and_speeds(left, right);
+        c.actuators.rgb = self.leds;
         if !more {
             c.request = 0;
         }
@@ -703,6 +731,10 @@ impl RobotLink for WifiLink {
         self.sent += bytes.len() as u64;
         self.last_command = Instant::now();
         Ok(())
+    }
+
+    fn show(&mut self, rgb: [u8; 12]) {
+        self.leds = rgb;
     }
 
     fn recover(&mut self, deadline: Instant) -> Result<(), Fault> {

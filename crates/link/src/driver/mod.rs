@@ -466,7 +466,8 @@ fn robot_loop(
                 last_good = now;
                 run.good += 1;
                 let rtt_ms = sensed.rtt.as_secs_f64() * 1e3;
-                let (l, r) = step_once(&mut task, &sensed, &mut last_steps, t, &mut run);
+                let (l, r, leds) = step_once(&mut task, &sensed, &mut last_steps, t, &mut run);
+                guard.0.show(leds);
                 if let Err(f) = guard.0.command(l, r, k + 1 < task.periods) {
                     // the speeds did not go out: stop (best effort) and recover
                     let _ = guard.0.stop();
@@ -585,14 +586,15 @@ fn link_row(
     }
 }
 
-/// Odometry, readings, controller: the wheel command to send, steps/s.
+/// Odometry, readings, controller: the wheel command to send, steps/s, and what
+/// the RGB LEDs show of the decision ([`crate::status`]).
 fn step_once(
     task: &mut RobotTask<'_>,
     sensed: &Sensed,
     last_steps: &mut Option<[i16; 2]>,
     t: f64,
     run: &mut RobotRun,
-) -> (i16, i16) {
+) -> (i16, i16, [u8; 12]) {
     let steps = sensed.packet.steps;
     if let Some(prev) = *last_steps {
         let dl = task.units.steps_to_m(i64::from(step_delta(prev[0], steps[0])));
@@ -636,7 +638,7 @@ fn step_once(
         ir: Some(sensed.packet.prox),
         steered_sender: steered.map(|i| rab[i].sender),
     });
-    (left, right)
+    (left, right, crate::status::encode(d.mode, steered))
 }
 
 #[cfg(test)]

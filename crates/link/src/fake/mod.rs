@@ -26,6 +26,7 @@ use wallfollow_sim::{BoxedController, Simulation};
 use wallfollow_wire::units::{STEPS_PER_REV, WheelUnits};
 use wallfollow_wire::{RabMessage, RangeCalibration, RegisterFile, SensorPacket};
 
+use crate::status::Status;
 use crate::transport::{LinkUrl, Pty};
 
 /// Battery value the simulated robot reports (raw ADC; a charged e-puck2 reads
@@ -163,8 +164,22 @@ pub(crate) struct RobotSlot {
     steps: [f64; 2],
     /// The R&B board.
     pub(crate) rab: RegisterFile,
-    /// Lockstep: asked for this period's sensors.
-    requested: bool,
+    /// What the robot shows on its RGB LEDs, decoded (`crate::status`): the
+    /// mode and the steered R&B message its controller reports.
+    pub(crate) status: Option<Status>,
+    /// Lockstep: sensor requests made so far (request `n` is period `n`'s).
+    requests: u64,
+    /// Lockstep: steps whose sensing is in the slot (`n + 1` once step `n`
+    /// sensed): request `n` is answered once this exceeds `n`.
+    sensed: u64,
+    /// Lockstep: periods whose wheel command is final (the command sent after
+    /// the reply to request `n`, or request `n + 1` itself, finishes period `n`):
+    /// step `n` moves once this exceeds `n`.
+    commanded: u64,
+    /// Lockstep: the speeds and status of the period last finished, as they were
+    /// when it finished (later commands, such as a driver's stop after its last
+    /// period, are the next period's).
+    period: ([i16; 2], Option<Status>),
     /// Server-side counters.
     pub(crate) malformed: u64,
     /// WiFi commands dropped by the backlog rule.
@@ -173,7 +188,26 @@ pub(crate) struct RobotSlot {
     pub(crate) proximity_mode: Option<wallfollow_wire::sercom::ProximityMode>,
 }
 
+impl RobotSlot {
+    /// Lockstep: every period before `upto` has its command (the speeds and
+    /// status now).
+    fn finish_periods(&mut self, upto: u64) {
+        if upto > self.commanded {
+            self.commanded = upto;
+            self.period = (self.cmd, self.status);
+        }
+    }
+}
+
 /// The state the world and the servers share.
+///
+/// Lockstep, per linked robot and period `n`: the robot's sensor request `n`
+/// lets step `n` start (once every linked robot made its request `n`); the step
+/// senses, and the request is answered with what the robot sensed at its pose at
+/// the start of the step; the step then waits for the robot's command for period
+/// `n` (the speeds it sends after that reply) and moves the robot with it. So the
+/// decision on the readings of step `n` moves the robot in step `n`, as in
+/// `wallfollow run`.
 #[derive(Debug)]
 pub(crate) struct World {
     pub(crate) robots: Vec<RobotSlot>,
@@ -196,6 +230,8 @@ pub(crate) struct Shared {
     started: Instant,
     pub(crate) units: WheelUnits,
     cal: RangeCalibration,
+    /// Set on SIGINT/SIGTERM: the world stops waiting for commands.
+    stop: Arc<AtomicBool>,
 }
 
 /// A sensor packet of a linked robot as it is now.
@@ -221,19 +257,44 @@ impl Shared {
         self.world.lock().unwrap_or_else(|p| p.into_inner())
     }
 
-    /// A sensor request of robot `slot`: in lockstep, marks it and waits until the
-    /// world has advanced one period (or the run is over). Returns the lock.
+    /// Waits on the world's condition variable (at most 50 ms, so that a stop is
+    /// seen).
+    fn wait<'a>(&self, w: MutexGuard<'a, World>) -> MutexGuard<'a, World> {
+        self.cv.wait_timeout(w, Duration::from_millis(50)).unwrap_or_else(|p| p.into_inner()).0
+    }
+
+    /// A sensor request of robot `slot`. In lockstep it is request `n`: it
+    /// finishes period `n - 1`'s command, lets step `n` start, and waits until the
+    /// step has sensed (or the run is over). Returns the lock, the slot holding
+    /// what the robot sensed at the start of step `n`.
     pub(crate) fn sensor_request(&self, slot: usize) -> MutexGuard<'_, World> {
         let mut w = self.lock();
         if self.lockstep && !w.finished {
-            let at = w.step;
-            w.robots[slot].requested = true;
+            let r = &mut w.robots[slot];
+            let n = r.requests;
+            r.requests += 1;
+            r.finish_periods(n);
             self.cv.notify_all();
-            while w.step == at && !w.finished {
-                w = self.cv.wait_timeout(w, Duration::from_millis(50)).unwrap_or_else(|p| p.into_inner()).0;
+            while w.robots[slot].sensed <= n && !w.finished {
+                w = self.wait(w);
             }
         }
         w
+    }
+
+    /// Lockstep: the speeds robot `slot` just sent (a chain or a packet that
+    /// set them, whole) are its command for the period last answered.
+    pub(crate) fn period_commanded(&self, w: &mut World, slot: usize) {
+        if self.lockstep {
+            let r = &mut w.robots[slot];
+            r.finish_periods(r.requests);
+            self.cv.notify_all();
+        }
+    }
+
+    /// What robot `slot` shows on its RGB LEDs (`0xF6`, `0xF7`, a WiFi packet).
+    pub(crate) fn show(&self, w: &mut World, slot: usize, rgb: &[u8; 12]) {
+        w.robots[slot].status = crate::status::decode(rgb);
     }
 
     /// Records a speed command of robot `slot` and applies it (clamped as the
@@ -283,27 +344,44 @@ pub struct LinkedController {
 }
 
 impl Controller for LinkedController {
+    /// Step `n`: records what the robot sensed (for the reply to its request
+    /// `n`), then, in lockstep, waits for its command for period `n`; returns the
+    /// speeds last commanded, with the mode and steered message the robot shows
+    /// on its LEDs (`link` and none if it shows none).
     fn step(&mut self, readings: &Readings<'_>) -> Decision {
-        let mut w = self.shared.lock();
+        let sh = &*self.shared;
+        let mut w = sh.lock();
+        let n = w.step;
         let r = &mut w.robots[self.slot];
         r.ir = readings.ir_raw;
         for d in readings.rab {
             let data = u16::try_from(d.sender).unwrap_or(u16::MAX);
-            r.rab.push(RabMessage::from_detection(data, d.range_m, d.bearing_rad, &self.shared.cal));
+            r.rab.push(RabMessage::from_detection(data, d.range_m, d.bearing_rad, &sh.cal));
         }
-        let [l, rr] = r.cmd;
+        r.sensed = n + 1;
+        if sh.lockstep {
+            sh.cv.notify_all();
+            while w.robots[self.slot].commanded <= n && !w.finished && !sh.stop.load(Ordering::Relaxed) {
+                w = sh.wait(w);
+            }
+        }
+        let r = &w.robots[self.slot];
+        let ([l, rr], status) = if sh.lockstep { r.period } else { (r.cmd, r.status) };
+        let status = status.unwrap_or_default();
         Decision {
             wheels: WheelCommand {
-                left_rad_s: self.shared.units.steps_s_to_rad_s(l),
-                right_rad_s: self.shared.units.steps_s_to_rad_s(rr),
+                left_rad_s: sh.units.steps_s_to_rad_s(l),
+                right_rad_s: sh.units.steps_s_to_rad_s(rr),
             },
-            mode: Mode::Custom("link"),
-            steered_to: None,
+            mode: status.mode.unwrap_or(Mode::Custom("link")),
+            // an index the period's readings do not have is no steering
+            steered_to: status.steered.filter(|&k| k < readings.rab.len()),
         }
     }
 }
 
-/// Paces the world: real time, or one step once every linked robot asked.
+/// Paces the world: real time, or step `n` once every linked robot made its
+/// sensor request `n`.
 struct FakePacer {
     shared: Arc<Shared>,
     stop: Arc<AtomicBool>,
@@ -313,16 +391,11 @@ impl Pacer for FakePacer {
     fn before_step(&mut self, _sim: &Simulation, step: u64) -> bool {
         if self.shared.lockstep {
             let mut w = self.shared.lock();
-            while !w.robots.iter().all(|r| r.requested) {
+            while !w.robots.iter().all(|r| r.requests > step) {
                 if self.stop.load(Ordering::Relaxed) {
                     return false;
                 }
-                w = self
-                    .shared
-                    .cv
-                    .wait_timeout(w, Duration::from_millis(50))
-                    .unwrap_or_else(|p| p.into_inner())
-                    .0;
+                w = self.shared.wait(w);
             }
         } else {
             let due = self.shared.started + Duration::from_secs_f64(step as f64 * self.shared.dt_s);
@@ -348,7 +421,6 @@ impl Pacer for FakePacer {
             let wheels = sim.states()[r.index].wheels;
             r.steps[0] += wheels.left_rad_s * dt * per_rad;
             r.steps[1] += wheels.right_rad_s * dt * per_rad;
-            r.requested = false;
         }
         w.step += 1;
         self.shared.cv.notify_all();
@@ -455,7 +527,11 @@ pub fn run_fake(
             ir: [0; 8],
             steps: [0.0; 2],
             rab: RegisterFile::new(),
-            requested: false,
+            status: None,
+            requests: 0,
+            sensed: 0,
+            commanded: 0,
+            period: ([0, 0], None),
             malformed: 0,
             dropped: 0,
             proximity_mode: None,
@@ -476,6 +552,7 @@ pub fn run_fake(
         started: Instant::now(),
         units: WheelUnits::default(),
         cal: RangeCalibration::default(),
+        stop: Arc::clone(&stop),
     });
     let mut controllers: Vec<Option<BoxedController>> =
         s.robots.iter().map(|r| Some(r.controller.build())).collect();
@@ -611,7 +688,11 @@ mod tests {
             // 32768.4 steps wrap to -32768 on the wire
             steps: [32768.4, -2.6],
             rab: RegisterFile::new(),
-            requested: false,
+            status: None,
+            requests: 0,
+            sensed: 0,
+            commanded: 0,
+            period: ([0, 0], None),
             malformed: 0,
             dropped: 0,
             proximity_mode: None,
@@ -630,6 +711,7 @@ mod tests {
             started: Instant::now(),
             units: WheelUnits::default(),
             cal: RangeCalibration::default(),
+            stop: Arc::new(AtomicBool::new(false)),
         }
     }
 

@@ -8,6 +8,10 @@
 //! (`0xF8`, `0xB2`, `0xB1`, `0xAF`) is the chain's sensor request (lockstep: the
 //! world advances one period for it); later reads in the chain see the same step.
 //! Replies go out through the robot's [`RobotFaults`] (`--fault`).
+//! Speeds set after the chain's sensor request (or in a chain without one) are,
+//! at the chain's `0x00`, the robot's command for the period last answered
+//! (lockstep: that period's step then moves the robot); speeds set before the
+//! request are the previous period's.
 
 use std::io::{Read, Write};
 use std::sync::Arc;
@@ -27,6 +31,7 @@ pub(super) fn serve(shared: Arc<Shared>, slot: usize, mut pty: Pty, mut faults: 
     let mut parser = ChainParser::new();
     let mut reply = Vec::new();
     let mut sensed_in_chain = false;
+    let mut speeds_in_chain = false;
     let mut buf = [0u8; 512];
     loop {
         if faults.input(&shared) == Input::Wait {
@@ -58,11 +63,21 @@ pub(super) fn serve(shared: Arc<Shared>, slot: usize, mut pty: Pty, mut faults: 
         while let Some(ev) = parser.next_event(&mut input) {
             match ev {
                 Event::Command(c) => {
+                    if is_sensor_read(&c) && !sensed_in_chain {
+                        // the request finishes the period of the speeds before it
+                        speeds_in_chain = false;
+                    }
+                    speeds_in_chain |= sets_speeds(&c);
                     let r = execute(&shared, slot, c, &mut sensed_in_chain);
                     r.encode_into(&mut reply);
                 }
                 Event::End => {
                     let sensors = std::mem::take(&mut sensed_in_chain);
+                    if std::mem::take(&mut speeds_in_chain) {
+                        // the chain's speeds (and LEDs) are the period's command
+                        let mut w = shared.lock();
+                        shared.period_commanded(&mut w, slot);
+                    }
                     if !reply.is_empty() {
                         if faults.send(&shared, &mut pty.master, &reply, sensors).is_err() {
                             return;
@@ -76,6 +91,11 @@ pub(super) fn serve(shared: Arc<Shared>, slot: usize, mut pty: Pty, mut faults: 
             }
         }
     }
+}
+
+/// Whether `c` sets the wheel speeds.
+fn sets_speeds(c: &Command) -> bool {
+    matches!(c, Command::SetSpeed { .. }) || matches!(c, Command::SetAllActuators(a) if !a.sets_steps())
 }
 
 fn is_sensor_read(c: &Command) -> bool {
@@ -96,6 +116,7 @@ fn execute(shared: &Shared, slot: usize, c: Command, sensed_in_chain: &mut bool)
             Reply::Nothing
         }
         Command::SetAllActuators(a) => {
+            shared.show(&mut w, slot, &a.rgb);
             if a.sets_steps() {
                 shared.set_steps(&mut w, slot, a.left_steps_s, a.right_steps_s);
             } else {
@@ -124,7 +145,10 @@ fn execute(shared: &Shared, slot: usize, c: Command, sensed_in_chain: &mut bool)
             Reply::Ack(0)
         }
         Command::SetMagnetometer(_) | Command::SetTof(_) => Reply::Ack(0),
-        Command::SetRgb(_) => Reply::Nothing,
+        Command::SetRgb(rgb) => {
+            shared.show(&mut w, slot, &rgb);
+            Reply::Nothing
+        }
         Command::I2cWrite { addr, reg, value } => {
             if addr == RAB_I2C_ADDR {
                 w.robots[slot].rab.write(reg, value);

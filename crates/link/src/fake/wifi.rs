@@ -56,14 +56,18 @@ pub(super) fn serve(shared: Arc<Shared>, slot: usize, listener: TcpListener, mut
     }
 }
 
-/// Applies a command's actuators to the world.
+/// Applies a command's actuators to the world: the LEDs, then the step counters
+/// or the speeds (in lockstep the packet's speeds are the robot's command for the
+/// period last answered; its request, if any, is the next period's).
 fn apply(shared: &Shared, slot: usize, c: &Command) {
     let mut w = shared.lock();
     let a = c.actuators;
+    shared.show(&mut w, slot, &a.rgb);
     if a.sets_steps() {
         shared.set_steps(&mut w, slot, a.left_steps_s, a.right_steps_s);
     } else {
         shared.command(&mut w, slot, "wifi", a.left_steps_s, a.right_steps_s);
+        shared.period_commanded(&mut w, slot);
     }
 }
 

@@ -65,11 +65,12 @@ fn a_sercom_chain_over_a_pty_gets_the_firmwares_bytes() {
         assert_eq!(r[3], Reply::Steps(p.steps));
         // the firmware clamps at 1100 steps/s
         assert_eq!(r[4], Reply::Speed([800, 1100]));
-        // k periods at 800 steps/s (the world has advanced k steps, each at the
-        // speed set before its sensor read)
-        let want = 800.0 * dt * k as f64;
+        // request k - 1 is answered at the start of step k - 1: k - 1 steps done,
+        // each at 800 steps/s (the speeds set before a request are the previous
+        // period's command)
+        let want = 800.0 * dt * (k - 1) as f64;
         assert!((f64::from(p.steps[0]) - want).abs() <= 0.05 * want + 1.0, "{k}: {:?} vs {want}", p.steps);
-        assert!(p.steps[1] > p.steps[0]);
+        assert!(k == 1 || p.steps[1] > p.steps[0], "{k}: {:?}", p.steps);
         for m in r[5..].chunks(MESSAGE_REGS) {
             let mut regs = [0u8; MESSAGE_REGS];
             for (i, x) in m.iter().enumerate() {
@@ -147,6 +148,9 @@ fn lockstep_waits_for_every_linked_robot() {
         for _ in 0..3 {
             let r = exchange(&mut port, &Chain::new().with(Command::GetSteps));
             tx.send(r).unwrap();
+            // the period's command, as a driver sends it after the reply (the world
+            // senses the follower after the leader has its command)
+            port.write_all(&Chain::new().with(Command::SetSpeed { left: 100, right: 100 }).encode()).unwrap();
         }
     });
     // the leader asked: nothing moves until the follower asks too
