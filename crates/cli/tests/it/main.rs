@@ -17,5 +17,6 @@ mod outputs;
 mod overrides;
 mod robot;
 mod robust;
+mod sim_link;
 mod sweep;
 mod view;
