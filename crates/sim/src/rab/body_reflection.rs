@@ -5,8 +5,7 @@
 use super::neighbourhood::{CLOSE_M, Neighbour};
 use super::reception::Reception;
 use super::{Detection, Provenance};
-use crate::bodies::SlotBody;
-use crate::geometry::{Disc, Vec2};
+use crate::geometry::Vec2;
 use rand::Rng;
 use wallfollow_control::RobotId;
 
@@ -82,28 +81,21 @@ impl<const PRUNE: bool> Reception<'_, PRUNE> {
             Some(list) if PRUNE => {
                 // the receiver's close bodies, merged in slot order with the
                 // other bodies near the sender (the order of `near`)
-                let r = self.rx.position();
-                let range = self.params.range_m;
                 let mut a = self.hood.close_bodies().peekable();
                 for &slot in list {
-                    let SlotBody { index: j, disc: Disc { centre: c, radius: rad } } = self.bodies.slot(slot);
-                    let j = j as usize;
-                    if j == self.me {
+                    // a body near the sender but not a neighbour of the receiver (or
+                    // the receiver itself) is not in the neighbourhood
+                    let Some(k) = self.hood.hood_index(slot) else {
                         continue;
-                    }
-                    let v = c - r;
-                    let reach = range + rad;
-                    if v.norm2() > reach * reach {
-                        continue; // not a neighbour of the receiver
-                    }
-                    let bn = Neighbour::new(j, c, rad, v.norm(), self.k_refl, slot);
+                    };
+                    let bn = &near[k];
                     if bn.is_close() {
                         continue; // a close body: taken from `a`
                     }
                     while let Some(bn) = a.next_if(|bn| bn.slot < slot) {
                         reflect(bn);
                     }
-                    reflect(&bn);
+                    reflect(bn);
                 }
                 a.for_each(reflect);
             }

@@ -13,7 +13,7 @@ impl<const PRUNE: bool> Reception<'_, PRUNE> {
         let r = self.rx.position();
         let (si, s, dist) = (sn.index, sn.centre, sn.dist);
         if !self.hood.wall_blocks(s, r, None, None)
-            && !self.hood.body_blocks_to_rx::<PRUNE>(s, dist, [self.me, si, si])
+            && !self.hood.direct_blocked::<PRUNE>(sn, [self.me, si, si])
         {
             let est = self.range_est(dist, rng);
             out.push(self.detect(s, est, dist, si as RobotId, Provenance::Direct, rng));

@@ -374,6 +374,76 @@ mod tests {
     }
 
     #[test]
+    fn pruning_holds_when_a_direction_bin_overflows() {
+        // 45 small robots on one ray from robot 0: more bodies in one direction bin
+        // than it holds, so tests in that direction look at every body
+        let mut poses = vec![Pose::new(0.5, 0.5, 0.3)];
+        poses.extend((1..46).map(|i| Pose::new(0.5 + 0.0165 * i as f64, 0.5 + 0.0004 * i as f64, i as f64)));
+        let walls = Walls::new(&[WallSpec {
+            points: vec![Vec2::new(0.0, 0.45), Vec2::new(2.0, 0.45)],
+            closed: false,
+        }]);
+        let mut bodies = Bodies::new();
+        bodies.rebuild(poses.iter().map(|p| p.position()), &vec![0.008; poses.len()]);
+        bodies.index_close(CLOSE_M);
+        let m = RabMedium::new(RabParams { loss_probability: 0.0, ..Default::default() });
+        let (mut fast, mut slow) = (Vec::new(), Vec::new());
+        let mut scratch = RabScratch::default();
+        for me in 0..poses.len() {
+            let mut rng = ChaCha8Rng::seed_from_u64(5);
+            m.receive_impl::<true, _>(me, &poses, &walls, &bodies, &mut rng, &mut fast, &mut scratch);
+            let mut rng = ChaCha8Rng::seed_from_u64(5);
+            m.receive_impl::<false, _>(me, &poses, &walls, &bodies, &mut rng, &mut slow, &mut scratch);
+            assert_eq!(fast, slow, "receiver {me}");
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        m.receive_impl::<true, _>(0, &poses, &walls, &bodies, &mut rng, &mut fast, &mut scratch);
+        assert!(scratch.overflowing_bins() > 0, "the ray's bin overflows");
+        assert!(fast.iter().any(|d| d.reading.sender == 1), "the nearest one is in sight");
+        assert!(
+            !fast.iter().any(|d| d.reading.sender == 45 && d.provenance == Provenance::Direct),
+            "the farthest is not"
+        );
+    }
+
+    #[test]
+    fn a_scratch_reused_across_worlds_gives_what_a_fresh_one_gives() {
+        // the per-slot map of the neighbourhood outlives a reception: a large world,
+        // then a small one, then the large one again, with one scratch
+        let world = |k: usize| {
+            let poses: Vec<Pose> = (0..k * k)
+                .map(|i| Pose::new(0.1 + 0.09 * (i % k) as f64, 0.1 + 0.09 * (i / k) as f64, i as f64))
+                .collect();
+            let walls = Walls::new(&[WallSpec {
+                points: vec![
+                    Vec2::new(0.0, 0.0),
+                    Vec2::new(2.0, 0.0),
+                    Vec2::new(2.0, 2.0),
+                    Vec2::new(0.0, 2.0),
+                ],
+                closed: true,
+            }]);
+            let mut bodies = Bodies::new();
+            bodies.rebuild(poses.iter().map(|p| p.position()), &vec![0.035; poses.len()]);
+            bodies.index_close(CLOSE_M);
+            (poses, walls, bodies)
+        };
+        let m = RabMedium::new(RabParams { loss_probability: 0.0, ..Default::default() });
+        let mut reused = RabScratch::default();
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for k in [9, 3, 9] {
+            let (poses, walls, bodies) = world(k);
+            for me in 0..poses.len() {
+                let mut rng = ChaCha8Rng::seed_from_u64(me as u64);
+                m.receive_with(me, &poses, &walls, &bodies, &mut rng, &mut a, &mut reused);
+                let mut rng = ChaCha8Rng::seed_from_u64(me as u64);
+                m.receive_with(me, &poses, &walls, &bodies, &mut rng, &mut b, &mut RabScratch::default());
+                assert_eq!(a, b, "{k} x {k}, receiver {me}");
+            }
+        }
+    }
+
+    #[test]
     fn pruning_holds_in_a_crowd_too_dense_for_the_close_lists() {
         // 49 small robots 3 cm apart: more close neighbours than a list holds
         let poses: Vec<Pose> = (0..49)

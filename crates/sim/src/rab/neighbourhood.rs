@@ -23,6 +23,9 @@ pub(super) struct Neighbour {
     pub refl_thr2: f64,
     /// The body's slot in [`Bodies`] (see [`Bodies::near_discs`]).
     pub slot: u32,
+    /// The direction bin of its centre seen from the receiver (the bin a test of
+    /// its direct path looks in).
+    dir_bin: u8,
 }
 
 impl Neighbour {
@@ -31,7 +34,15 @@ impl Neighbour {
     /// `range rho_body / 2`, m.
     #[inline]
     pub fn new(index: usize, centre: Vec2, radius: f64, dist: f64, k_refl: f64, slot: u32) -> Self {
-        Neighbour { index, centre, radius, dist, refl_thr2: refl_thr2(k_refl, radius, dist), slot }
+        Neighbour {
+            index,
+            centre,
+            radius,
+            dist,
+            refl_thr2: refl_thr2(k_refl, radius, dist),
+            slot,
+            dir_bin: 0,
+        }
     }
 
     /// Whether this body is one of the receiver's "close" bodies, checked against
@@ -42,13 +53,39 @@ impl Neighbour {
     }
 }
 
-/// A wall segment within range of the receiver, with its index in [`Walls`].
+/// A wall segment within range of the receiver, with its index in [`Walls`] and the
+/// quantities every path off it reuses, computed once per reception with the same
+/// expressions the per-path code used (so every result is bit for bit the same).
 #[derive(Debug, Clone, Copy)]
 pub(super) struct NearSegment {
     /// Index of the segment in [`Walls::segments`].
     pub index: u32,
     /// The segment.
     pub segment: Segment,
+    /// `b - a`, m.
+    pub e: Vec2,
+    /// `|b - a|`, m (0 for a degenerate segment: then `n` is not used).
+    pub el: f64,
+    /// Unit normal `e.perp() / el` (left of `a -> b`).
+    pub n: Vec2,
+    /// Signed distance of the receiver from the segment's line, `(r - a) . n`, m.
+    pub dr: f64,
+}
+
+impl NearSegment {
+    /// The segment `segment` (index `index`) seen from a receiver at `r`.
+    #[inline]
+    fn new(index: u32, segment: Segment, r: Vec2) -> Self {
+        let e = segment.b - segment.a;
+        let el = e.norm();
+        let (n, dr) = if el == 0.0 {
+            (Vec2::default(), 0.0)
+        } else {
+            let n = e.perp() * (1.0 / el);
+            (n, (r - segment.a).dot(n))
+        };
+        NearSegment { index, segment, e, el, n, dr }
+    }
 }
 
 /// The squared reflection threshold of a body of radius `rad` whose centre is
@@ -78,6 +115,18 @@ pub const CLOSE_M: f64 = 0.15;
 /// Directions seen from the receiver are cut into this many bins of equal
 /// pseudo-angle (about 11 deg each) for the line-of-sight index.
 const BINS: usize = 32;
+
+/// Room per direction bin, in bodies: the last place is a spare that the filling
+/// writes to when a body does not cover the bin (so the filling has no branch per
+/// bin), so a bin holds `BIN_CAP - 1` bodies; a bin that would hold more is
+/// "overflowing" and a test in its direction looks at every body instead (the same
+/// answer: the index only skips bodies that cannot cut the path).
+const BIN_CAP: usize = 32;
+
+/// Spans of at most this many bins are filled by a loop of fixed length (most
+/// bodies cover one to three bins); longer ones (bodies close to the receiver) by a
+/// loop over their bins.
+const SHORT_SPAN: usize = 4;
 
 /// A monotone stand-in for the angle of `v` (the "diamond angle"): 0 along +x,
 /// 1 along +y, 2 along -x, 3 along -y, in [0, 4] (4 only by rounding just below +x).
@@ -109,15 +158,16 @@ struct BinSpan {
 }
 
 impl BinSpan {
-    /// Calls `f` for every bin of the span, counter-clockwise.
+    /// How many bins after `first` the span goes on (0 for one bin).
     #[inline]
+    fn extra(self) -> usize {
+        (self.last as usize).wrapping_sub(self.first as usize) % BINS
+    }
+
+    /// Calls `f` for every bin of the span, counter-clockwise.
+    #[cfg(test)]
     fn for_each(self, mut f: impl FnMut(usize)) {
-        let (lo, hi) = (self.first as usize, self.last as usize);
-        if lo <= hi {
-            (lo..=hi).for_each(&mut f);
-        } else {
-            (lo..BINS).chain(0..=hi).for_each(&mut f);
-        }
+        (0..=self.extra()).for_each(|i| f((self.first as usize + i) % BINS));
     }
 }
 
@@ -128,6 +178,11 @@ impl BinSpan {
 /// receiver: a body can cut a path that ends at the receiver only if it covers that
 /// path's direction, so each line-of-sight test against bodies looks at the few
 /// bodies of one bin instead of the whole neighbourhood.
+///
+/// Everything is built in one pass over the bodies near the receiver, and the
+/// filling of the direction index has no branch per bin (a body that does not
+/// cover a bin is written to its spare place): the branches a mispredicting CPU
+/// pays for were most of the cost of the gathering.
 #[derive(Debug, Clone)]
 pub struct RabScratch {
     /// The receiver's position, world frame, m.
@@ -137,12 +192,15 @@ pub struct RabScratch {
     /// Bodies near enough to the receiver to reflect any sender's signal to it
     /// (indices into `bodies`); the others only reflect senders close to them.
     close: Vec<u32>,
-    /// `bin_items[bin_start[b]..bin_start[b + 1]]` are the bodies (indices into
-    /// `bodies`) that cover direction bin `b`.
-    bin_start: [u32; BINS + 1],
+    /// How many bodies cover each direction bin (more than `BIN_CAP - 1`: the bin
+    /// overflowed, see [`BIN_CAP`]).
+    bin_len: [u32; BINS],
+    /// `bin_items[b * BIN_CAP..][..bin_len[b]]` are the bodies (indices into
+    /// `bodies`) that cover direction bin `b`, in increasing order.
     bin_items: Vec<u32>,
-    /// Per body, the bins it covers.
-    spans: Vec<BinSpan>,
+    /// Per body slot of [`Bodies`], 1 + its index in `bodies`, or 0 if it is not in
+    /// the neighbourhood (only the entries of the last gathering are non-zero).
+    hood_of_slot: Vec<u32>,
 }
 
 impl Default for RabScratch {
@@ -159,9 +217,9 @@ impl RabScratch {
             bodies: Vec::with_capacity(n),
             segments: Vec::with_capacity(n / 4),
             close: Vec::with_capacity(n / 4),
-            bin_start: [0; BINS + 1],
-            bin_items: Vec::with_capacity(4 * n),
-            spans: Vec::with_capacity(n),
+            bin_len: [0; BINS],
+            bin_items: vec![0; BINS * BIN_CAP],
+            hood_of_slot: Vec::new(),
         }
     }
 
@@ -179,10 +237,20 @@ impl RabScratch {
         bodies: &Bodies,
     ) {
         self.at = r;
+        // only the last gathering's entries are set: clear them (the map only
+        // grows, so they are in bounds even if the bodies changed since)
+        for nb in &self.bodies {
+            self.hood_of_slot[nb.slot as usize] = 0;
+        }
+        if self.hood_of_slot.len() < bodies.len() {
+            self.hood_of_slot.resize(bodies.len(), 0);
+        }
         self.bodies.clear();
         self.segments.clear();
         self.close.clear();
+        self.bin_len = [0; BINS];
         let h = Vec2::new(range, range);
+        let RabScratch { bodies: near, close, bin_len, bin_items, hood_of_slot, .. } = self;
         bodies.near_discs(r - h, r + h, |j, c, rad, slot| {
             let j = j as usize;
             if j == me {
@@ -190,55 +258,72 @@ impl RabScratch {
             }
             let v = c - r;
             let reach = range + rad;
-            if v.norm2() > reach * reach {
+            let d2 = v.norm2();
+            if d2 > reach * reach {
                 return;
             }
-            let dist = v.norm();
-            self.bodies.push(Neighbour::new(j, c, rad, dist, k_refl, slot));
+            let dist = d2.sqrt();
+            let mut nb = Neighbour::new(j, c, rad, dist, k_refl, slot);
+            // `v` is `centre - r` exactly as a test of the direct path forms it
+            nb.dir_bin = bin_of(v) as u8;
+            let k = near.len() as u32;
+            // the direction index: the bins the body covers, widened a little so
+            // that rounding never drops it from a bin it touches (an extra
+            // candidate costs one exact test, nothing else)
+            let a = rad * (1.0 + 1e-9) + 1e-12;
+            // (from `d2`, not `dist`: the two square roots do not wait for each other)
+            let span = if d2 <= a * a {
+                BinSpan { first: 0, last: BINS as u8 - 1 } // the receiver is inside: every direction
+            } else {
+                let cw = (d2 - a * a).sqrt();
+                let first = bin_of(v * cw - v.perp() * a);
+                let last = bin_of(v * cw + v.perp() * a);
+                BinSpan { first: first as u8, last: last as u8 }
+            };
+            let (first, extra) = (span.first as usize, span.extra());
+            if extra < SHORT_SPAN {
+                for i in 0..SHORT_SPAN {
+                    let b = (first + i) % BINS;
+                    let at = (bin_len[b] as usize).min(BIN_CAP - 1);
+                    bin_items[b * BIN_CAP + at] = k;
+                    bin_len[b] += (i <= extra) as u32;
+                }
+            } else {
+                for i in 0..=extra {
+                    let b = (first + i) % BINS;
+                    let at = (bin_len[b] as usize).min(BIN_CAP - 1);
+                    bin_items[b * BIN_CAP + at] = k;
+                    bin_len[b] += 1;
+                }
+            }
+            if nb.is_close() {
+                close.push(k);
+            }
+            hood_of_slot[slot as usize] = k + 1;
+            near.push(nb);
         });
         walls.near(r - h, r + h, |k, seg| {
             if seg.distance(r) <= range {
-                self.segments.push(NearSegment { index: k, segment: *seg });
+                self.segments.push(NearSegment::new(k, *seg, r));
             }
         });
-        // the direction index: each body's bins, counted, then filled
-        self.spans.clear();
-        let mut count = [0u32; BINS];
-        for (k, nb) in self.bodies.iter().enumerate() {
-            // widened a little so that rounding never drops a body from a bin it
-            // touches (an extra candidate costs one exact test, nothing else)
-            let a = nb.radius * (1.0 + 1e-9) + 1e-12;
-            let v = nb.centre - r;
-            let span = if nb.dist <= a {
-                BinSpan { first: 0, last: BINS as u8 - 1 } // the receiver is inside: every direction
-            } else {
-                let c = (nb.dist * nb.dist - a * a).sqrt();
-                let first = bin_of(v * c - v.perp() * a);
-                let last = bin_of(v * c + v.perp() * a);
-                BinSpan { first: first as u8, last: last as u8 }
-            };
-            self.spans.push(span);
-            span.for_each(|b| count[b] += 1);
-            if nb.is_close() {
-                self.close.push(k as u32);
-            }
+    }
+
+    /// The index in [`Self::bodies`] of the body at slot `slot` of [`Bodies`], if it
+    /// is in the neighbourhood (within `range` plus its radius of the receiver, and
+    /// not the receiver).
+    #[inline]
+    pub(super) fn hood_index(&self, slot: u32) -> Option<usize> {
+        match self.hood_of_slot[slot as usize] {
+            0 => None,
+            k => Some(k as usize - 1),
         }
-        let mut acc = 0;
-        for (start, &c) in self.bin_start.iter_mut().zip(&count) {
-            *start = acc;
-            acc += c;
-        }
-        self.bin_start[BINS] = acc;
-        self.bin_items.clear();
-        self.bin_items.resize(acc as usize, 0);
-        let mut fill = [0u32; BINS];
-        fill.copy_from_slice(&self.bin_start[..BINS]);
-        for (k, &span) in self.spans.iter().enumerate() {
-            span.for_each(|b| {
-                self.bin_items[fill[b] as usize] = k as u32;
-                fill[b] += 1;
-            });
-        }
+    }
+
+    /// How many direction bins of the last gathering overflowed (tests only).
+    #[cfg(test)]
+    pub(super) fn overflowing_bins(&self) -> usize {
+        self.bin_len.iter().filter(|&&n| n as usize >= BIN_CAP).count()
     }
 
     /// The bodies within range of the receiver, in the order of
@@ -260,21 +345,23 @@ impl RabScratch {
         self.close.iter().map(|&k| &self.bodies[k as usize])
     }
 
-    /// The bodies (indices into [`Self::bodies`]) that cover the direction `v` from
-    /// the receiver.
-    #[inline]
-    fn in_direction(&self, v: Vec2) -> &[u32] {
-        let b = bin_of(v);
-        &self.bin_items[self.bin_start[b] as usize..self.bin_start[b + 1] as usize]
-    }
-
     /// Whether a wall segment of the neighbourhood, other than `skip_a` and `skip_b`
-    /// (indices in [`Walls`]), cuts the segment `a -> b`.
+    /// (indices in [`Walls`]), cuts the segment `a -> b`: [`Segment::intersects`]
+    /// for each, with the direction and length of `a -> b` computed once.
     #[inline]
     pub(super) fn wall_blocks(&self, a: Vec2, b: Vec2, skip_a: Option<u32>, skip_b: Option<u32>) -> bool {
-        self.segments
-            .iter()
-            .any(|s| Some(s.index) != skip_a && Some(s.index) != skip_b && s.segment.intersects(a, b))
+        if self.segments.is_empty() {
+            return false;
+        }
+        let d = b - a;
+        let len = d.norm();
+        if len == 0.0 {
+            return false;
+        }
+        let dir = d * (1.0 / len);
+        self.segments.iter().any(|s| {
+            Some(s.index) != skip_a && Some(s.index) != skip_b && s.segment.ray_hit(a, dir, len).is_some()
+        })
     }
 
     /// Whether a body of the neighbourhood other than the robots in `skip` cuts the
@@ -290,18 +377,44 @@ impl RabScratch {
 
     /// [`Self::body_blocks`] for a segment from `q` to the receiver, `len` = |q - r|
     /// (m). With `PRUNE` it tests only the bodies that cover the segment's direction
-    /// ([`Self::in_direction`]); without, every body (the reference).
+    /// (its bin of the direction index); without, every body (the reference).
     #[inline]
     pub(super) fn body_blocks_to_rx<const PRUNE: bool>(&self, q: Vec2, len: f64, skip: [usize; 3]) -> bool {
-        let r = self.at;
         if !PRUNE {
-            return self.body_blocks(q, r, skip);
+            return self.body_blocks(q, self.at, skip);
         }
-        let d = r - q;
+        self.body_blocks_in_bin(bin_of(q - self.at), q, len, skip)
+    }
+
+    /// [`Self::body_blocks_to_rx`] for the direct path from neighbour `sn` (its
+    /// centre, `len` = its distance), whose direction bin is known.
+    #[inline]
+    pub(super) fn direct_blocked<const PRUNE: bool>(&self, sn: &Neighbour, skip: [usize; 3]) -> bool {
+        if !PRUNE {
+            return self.body_blocks(sn.centre, self.at, skip);
+        }
+        self.body_blocks_in_bin(sn.dir_bin as usize, sn.centre, sn.dist, skip)
+    }
+
+    /// Whether a body of direction bin `b` other than the robots in `skip` cuts the
+    /// segment from `q` to the receiver (`b` the bin of `q - r`, `len` = |q - r|, m).
+    #[inline]
+    fn body_blocks_in_bin(&self, b: usize, q: Vec2, len: f64, skip: [usize; 3]) -> bool {
+        let d = self.at - q;
         let inv_l2 = inv(d.norm2());
-        self.in_direction(q - r).iter().any(|&k| {
+        let n = self.bin_len[b] as usize;
+        if n >= BIN_CAP {
+            // an overflowing bin: every body, with the same test
+            return self.bodies.iter().any(|nb| !skip.contains(&nb.index) && cuts(nb, q, d, inv_l2, len));
+        }
+        // every candidate is tested, without branches (there are few, and whether
+        // one blocks is unpredictable): the same answer as stopping at the first
+        self.bin_items[b * BIN_CAP..b * BIN_CAP + n].iter().fold(false, |hit, &k| {
             let nb = &self.bodies[k as usize];
-            !skip.contains(&nb.index) && cuts(nb, q, d, inv_l2, len)
+            hit | ((nb.index != skip[0])
+                & (nb.index != skip[1])
+                & (nb.index != skip[2])
+                & cuts_flat(nb, q, d, inv_l2, len))
         })
     }
 }
@@ -322,6 +435,15 @@ fn cuts(nb: &Neighbour, a: Vec2, d: Vec2, inv_l2: f64, reach: f64) -> bool {
     }
     let t = ((nb.centre - a).dot(d) * inv_l2).clamp(0.0, 1.0);
     (a + d * t - nb.centre).norm2() < nb.radius * nb.radius
+}
+
+/// [`cuts`] computed without a branch: the same answer (the negated comparison is
+/// [`cuts`]'s, which a NaN would pass the same way).
+#[inline]
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
+fn cuts_flat(nb: &Neighbour, a: Vec2, d: Vec2, inv_l2: f64, reach: f64) -> bool {
+    let t = ((nb.centre - a).dot(d) * inv_l2).clamp(0.0, 1.0);
+    !(nb.dist - nb.radius > reach) & ((a + d * t - nb.centre).norm2() < nb.radius * nb.radius)
 }
 
 #[cfg(test)]

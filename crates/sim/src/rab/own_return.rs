@@ -51,6 +51,13 @@ impl<const PRUNE: bool> Reception<'_, PRUNE> {
             if d <= 0.0 || d > 0.5 * range {
                 continue;
             }
+            // too weak, known without the divisions below: L_eq = d + d (d + f) / f
+            // with f = a / 2 exceeds 2 d^2 / a, and it is read only if
+            // L_eq / rho_body <= range, i.e. d^2 < a range rho_body / 2 = a k_refl
+            // (the margin covers the rounding of the exact test, ~1e-15)
+            if d * d > a * self.k_refl * (1.0 + 1e-9) {
+                continue;
+            }
             let q = c + (r - c) * (a / dc);
             let l_eq = convex_equivalent_path(d, d, a, 1.0);
             // calibrated on walls: reads (L_eq / 2) rho_wall / rho_body

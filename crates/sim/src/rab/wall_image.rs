@@ -33,15 +33,12 @@ impl<const PRUNE: bool> Reception<'_, PRUNE> {
         let p = self.params;
         let r = self.rx.position();
         let (si, s) = (sn.index, sn.centre);
-        let (k, seg) = (seg.index, seg.segment);
-        let e = seg.b - seg.a;
-        let el = e.norm();
+        // the segment's frame and the receiver's side, computed once per reception
+        let NearSegment { index: k, segment: seg, e, el, n, dr } = *seg;
         if el == 0.0 {
             return None;
         }
-        let n = e.perp() * (1.0 / el);
         let ds = (s - seg.a).dot(n);
-        let dr = (r - seg.a).dot(n);
         if ds * dr <= 0.0 {
             return None; // not on the same side
         }
