@@ -8,7 +8,7 @@ use rand_chacha::ChaCha8Rng;
 use wallfollow_control::{Braitenberg, BraitenbergParams};
 use wallfollow_sim::bodies::Bodies;
 use wallfollow_sim::ir::{IrModel, IrScratch};
-use wallfollow_sim::rab::RabMedium;
+use wallfollow_sim::rab::{RabMedium, RabScratch};
 use wallfollow_sim::{
     BodyParams, BoxedController, IrParams, Pose, RabParams, RobotSpec, Simulation, Vec2, WallSpec, Walls,
     WorldSpec,
@@ -72,7 +72,7 @@ fn ir_eight_rays(b: Bencher) {
 }
 
 /// One robot's range & bearing reception (direct paths and reflections) in the
-/// middle of a 32 x 32 swarm.
+/// middle of a 32 x 32 swarm, with warm buffers as the simulation's (no allocation).
 #[divan::bench]
 fn rab_one_receiver(b: Bencher) {
     let (spec, walls, bodies) = scene(32);
@@ -80,8 +80,11 @@ fn rab_one_receiver(b: Bencher) {
     let poses: Vec<Pose> = spec.robots.iter().map(|r| r.pose).collect();
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let mut out = Vec::with_capacity(256);
+    let mut scratch = RabScratch::with_capacity(128);
     let me = 16 * 32 + 16;
-    b.bench_local(|| rab.receive(black_box(me), &poses, &walls, &bodies, &mut rng, &mut out));
+    b.bench_local(|| {
+        rab.receive_with(black_box(me), &poses, &walls, &bodies, &mut rng, &mut out, &mut scratch)
+    });
 }
 
 /// One step of the swarm workload (IR only), for N robots.
