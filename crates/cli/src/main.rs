@@ -12,6 +12,7 @@ use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use wallfollow_campaign::{self as sweep, SweepError};
+use wallfollow_experiment::report::kernel::KernelFeatures;
 use wallfollow_experiment::report::paper::{
     board_overrides, run_paper_study, run_paper_study_with, write_paper_report_with,
 };
@@ -252,7 +253,47 @@ enum Bench {
         /// detection) or `board` (the e-RandB board's frames; docs/model.md).
         #[arg(long, value_enum, default_value_t = ReceptionArg::Ideal, requires = "rab")]
         reception: ReceptionArg,
+        /// With --rab: no reflected copies of other robots' messages (off walls or
+        /// bodies), to measure what they cost.
+        #[arg(long, requires = "rab")]
+        no_reflections: bool,
+        /// With --rab: robots do not receive their own returns (off walls, corners
+        /// and bodies), to measure what they cost.
+        #[arg(long, requires = "rab")]
+        no_own_returns: bool,
+        /// With --rab: how much of a signal a body reflects, 0-1 (0: no body
+        /// reflections).
+        #[arg(long, requires = "rab", value_parser = unit_fraction)]
+        body_reflectivity: Option<f64>,
+        /// Instead of the simulator, the workload's minimal kernel (IR rays,
+        /// Braitenberg, kinematics; no contacts, no noise; one thread): the lower
+        /// bound the IR path is measured against (docs/performance.md).
+        #[arg(long, conflicts_with = "rab")]
+        kernel: bool,
+        /// Features added to the kernel, comma separated: `noise` (Gaussian noise
+        /// on the readings), `contacts` (moves stopped at the first contact,
+        /// clearances).
+        #[arg(long, value_enum, value_delimiter = ',', requires = "kernel", value_name = "FEATURE,...")]
+        kernel_with: Vec<KernelFeatureArg>,
     },
+}
+
+/// `bench swarm --kernel-with`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+enum KernelFeatureArg {
+    /// Gaussian noise on every reading.
+    Noise,
+    /// Moves stopped at the first contact, clearances and the contact count.
+    Contacts,
+}
+
+/// A fraction in [0, 1].
+fn unit_fraction(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if (0.0..=1.0).contains(&v) => Ok(v),
+        Ok(v) => Err(format!("must be in [0, 1], got {v}")),
+        Err(e) => Err(format!("not a number ({e})")),
+    }
 }
 
 #[derive(Subcommand, Debug)]
@@ -344,8 +385,27 @@ fn measure_swarm(case: &perf::SwarmCase) -> Result<perf::SwarmSample, perf::Perf
         "--threads",
         &case.threads.to_string(),
     ]);
+    let (o, d) = (&case.opts, bench::SwarmOptions::default());
     if case.rab {
         cmd.arg("--rab");
+        if !o.reflections {
+            cmd.arg("--no-reflections");
+        }
+        if !o.own_returns {
+            cmd.arg("--no-own-returns");
+        }
+        if o.body_reflectivity != d.body_reflectivity {
+            cmd.args(["--body-reflectivity", &o.body_reflectivity.to_string()]);
+        }
+    } else if let Some(k) = o.kernel {
+        cmd.arg("--kernel");
+        let with: Vec<&str> = [(k.noise, "noise"), (k.contacts, "contacts")]
+            .into_iter()
+            .filter_map(|(on, name)| on.then_some(name))
+            .collect();
+        if !with.is_empty() {
+            cmd.args(["--kernel-with", &with.join(",")]);
+        }
     }
     cmd.stdout(std::process::Stdio::piped()).stderr(std::process::Stdio::piped());
     let start = std::time::Instant::now();
@@ -368,6 +428,7 @@ fn measure_swarm(case: &perf::SwarmCase) -> Result<perf::SwarmSample, perf::Perf
         steps: r.steps,
         peak_rss_bytes: r.peak_rss_bytes,
         messages_per_robot_step: r.messages_per_robot_step,
+        sim_wall_s: r.wall_s,
     })
 }
 
@@ -505,12 +566,37 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::Bench { which: Bench::Swarm { robots, sim_seconds, threads, rab, reception } } => {
+        Command::Bench {
+            which:
+                Bench::Swarm {
+                    robots,
+                    sim_seconds,
+                    threads,
+                    rab,
+                    reception,
+                    no_reflections,
+                    no_own_returns,
+                    body_reflectivity,
+                    kernel,
+                    kernel_with,
+                },
+        } => {
             if robots == 0 || !(sim_seconds.is_finite() && sim_seconds > 0.0) {
                 anyhow::bail!("--robots must be >= 1 and --sim-seconds > 0");
             }
-            let board = reception == ReceptionArg::Board;
-            let report = bench::swarm_with(robots, sim_seconds, capped("--threads", threads), rab, board)?;
+            let d = bench::SwarmOptions::default();
+            let opts = bench::SwarmOptions {
+                rab,
+                board: reception == ReceptionArg::Board,
+                reflections: !no_reflections,
+                own_returns: !no_own_returns,
+                body_reflectivity: body_reflectivity.unwrap_or(d.body_reflectivity),
+                kernel: kernel.then(|| KernelFeatures {
+                    noise: kernel_with.contains(&KernelFeatureArg::Noise),
+                    contacts: kernel_with.contains(&KernelFeatureArg::Contacts),
+                }),
+            };
+            let report = bench::swarm_opts(robots, sim_seconds, capped("--threads", threads), &opts)?;
             println!("{}", serde_json::to_string(&report)?);
             Ok(())
         }

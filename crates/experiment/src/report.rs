@@ -7,11 +7,13 @@
 //!   (`docs/ir-leader.md`);
 //! - [`performance`]: the swarm benchmark and the paper scenario timed
 //!   (`docs/performance.md`);
-//! - [`bench`](mod@bench): the swarm workload that `wallfollow bench swarm` runs.
+//! - [`bench`](mod@bench): the swarm workload that `wallfollow bench swarm` runs;
+//! - [`kernel`]: the workload's minimal kernel, the lower bound `bench swarm --kernel` runs.
 
 pub mod bench;
 pub mod compare;
 pub mod ir_leader;
+pub mod kernel;
 pub mod paper;
 pub mod performance;
 

@@ -3,6 +3,7 @@
 //! controller, through the same simulator path as `wallfollow run` (sensors,
 //! contacts, exact kinematics), with no logging.
 
+use crate::report::kernel::{KernelFeatures, run_kernel};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 use wallfollow_control::{Braitenberg, BraitenbergParams};
@@ -103,22 +104,35 @@ pub fn peak_rss_bytes() -> u64 {
 /// What one swarm benchmark run measured: the JSON line `wallfollow bench swarm`
 /// prints (its keys in this order, alphabetical) and `wallfollow report performance`
 /// reads back.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SwarmReport {
     /// Whether the range & bearing board reception model was used (`--reception
     /// board`; false: the ideal model).
     pub board: bool,
+    /// How much of a signal a robot body reflects (with `rab`; `--body-reflectivity`,
+    /// default [`RabParams::default`]'s).
+    pub body_reflectivity: f64,
     /// Contacts summed over the robots (bumps into walls or bodies).
     pub contacts: u64,
+    /// The minimal kernel that ran instead of the simulator (`--kernel`: `rays`,
+    /// plus `+noise`, `+contacts` with `--kernel-with`; see
+    /// [`crate::report::kernel`]), `null` for the simulator.
+    pub kernel: Option<String>,
     /// Range & bearing detections a robot receives per step (0 without `rab`).
     pub messages_per_robot_step: f64,
     /// Wall time per robot-step, ns.
     pub ns_per_robot_step: f64,
+    /// Whether robots receive their own signal returned by walls and bodies (with
+    /// `rab`; off with `--no-own-returns`).
+    pub own_returns: bool,
     /// Peak resident memory of the process, bytes (0 where unknown).
     pub peak_rss_bytes: u64,
     /// Whether every robot emitted and received range & bearing messages.
     pub rab: bool,
+    /// Whether reflected copies of other robots' messages are received (with `rab`;
+    /// off with `--no-reflections`).
+    pub reflections: bool,
     /// Robot-steps simulated per wall-clock second.
     pub robot_steps_per_s: f64,
     /// Robots.
@@ -133,6 +147,40 @@ pub struct SwarmReport {
     pub threads: usize,
     /// Wall time of the simulation (world built, all steps), s.
     pub wall_s: f64,
+}
+
+/// What a swarm benchmark run simulates beyond its size, time and threads: the
+/// range & bearing medium's paths (to measure each kind's cost by switching one
+/// off) or, instead of the simulator, the minimal kernel.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SwarmOptions {
+    /// Every robot emits and receives range & bearing messages.
+    pub rab: bool,
+    /// The board reception model (default parameters) instead of the ideal one.
+    pub board: bool,
+    /// Reflected copies of other robots' messages ([`RabParams::reflections`]).
+    pub reflections: bool,
+    /// Robots' own returns ([`RabParams::own_returns`]).
+    pub own_returns: bool,
+    /// [`RabParams::body_reflectivity`], 0-1.
+    pub body_reflectivity: f64,
+    /// Run the minimal kernel with these features instead of the simulator.
+    pub kernel: Option<KernelFeatures>,
+}
+
+impl Default for SwarmOptions {
+    /// IR only, through the simulator; the medium's defaults if `rab` is set.
+    fn default() -> Self {
+        let d = RabParams::default();
+        SwarmOptions {
+            rab: false,
+            board: false,
+            reflections: d.reflections,
+            own_returns: d.own_returns,
+            body_reflectivity: d.body_reflectivity,
+            kernel: None,
+        }
+    }
 }
 
 /// Runs the workload: `n` robots for `sim_seconds` simulated seconds on `threads`
@@ -150,31 +198,54 @@ pub fn swarm_with(
     rab: bool,
     board: bool,
 ) -> Result<SwarmReport, SimError> {
-    let reception = if board { RabReception::Board(Default::default()) } else { RabReception::Ideal };
-    let start = Instant::now();
-    let spec = world_with(n, rab, 1, reception);
-    let mut sim = Simulation::new(&spec, controllers(n))?;
-    sim.set_threads(threads);
+    swarm_opts(n, sim_seconds, threads, &SwarmOptions { rab, board, ..SwarmOptions::default() })
+}
+
+/// [`swarm`] with everything [`SwarmOptions`] sets (`threads` is ignored by the
+/// kernel, which runs on this thread).
+pub fn swarm_opts(
+    n: usize,
+    sim_seconds: f64,
+    threads: usize,
+    opts: &SwarmOptions,
+) -> Result<SwarmReport, SimError> {
     let steps = (sim_seconds / DT_S).round().max(1.0) as u64;
+    let start = Instant::now();
     let mut received = 0u64;
-    if rab {
-        for _ in 0..steps {
-            sim.step();
-            received += (0..n).map(|i| sim.detections(i).len() as u64).sum::<u64>();
-        }
+    let (contacts, threads) = if let Some(features) = opts.kernel {
+        (run_kernel(n, steps, features), 1)
     } else {
-        // nothing is read between steps: one hand-over to the threads for all
-        sim.step_n(steps);
-    }
+        let reception =
+            if opts.board { RabReception::Board(Default::default()) } else { RabReception::Ideal };
+        let mut spec = world_with(n, opts.rab, 1, reception);
+        spec.rab.reflections = opts.reflections;
+        spec.rab.own_returns = opts.own_returns;
+        spec.rab.body_reflectivity = opts.body_reflectivity;
+        let mut sim = Simulation::new(&spec, controllers(n))?;
+        sim.set_threads(threads);
+        if opts.rab {
+            for _ in 0..steps {
+                sim.step();
+                received += (0..n).map(|i| sim.detections(i).len() as u64).sum::<u64>();
+            }
+        } else {
+            // nothing is read between steps: one hand-over to the threads for all
+            sim.step_n(steps);
+        }
+        (sim.states().iter().map(|s| s.contacts).sum(), threads)
+    };
     let wall_s = start.elapsed().as_secs_f64();
-    let contacts: u64 = sim.states().iter().map(|s| s.contacts).sum();
     Ok(SwarmReport {
-        board,
+        board: opts.board,
+        body_reflectivity: opts.body_reflectivity,
+        kernel: opts.kernel.map(|f| f.name()),
+        own_returns: opts.own_returns,
+        reflections: opts.reflections,
         robots: n,
         steps,
         sim_seconds: steps as f64 * DT_S,
         threads,
-        rab,
+        rab: opts.rab,
         wall_s,
         rtf: steps as f64 * DT_S / wall_s,
         robot_steps_per_s: (n as u64 * steps) as f64 / wall_s,
@@ -209,6 +280,22 @@ mod tests {
         let b = swarm_with(16, 1.0, 1, true, true).unwrap();
         assert!(b.board && !r.board && b.messages_per_robot_step > 0.0);
         assert_ne!(b.messages_per_robot_step, r.messages_per_robot_step, "one reading per frame");
+        let direct = swarm_opts(
+            16,
+            1.0,
+            1,
+            &SwarmOptions { rab: true, reflections: false, own_returns: false, ..SwarmOptions::default() },
+        )
+        .unwrap();
+        assert!(!direct.reflections && direct.messages_per_robot_step < r.messages_per_robot_step);
+        let k = swarm_opts(
+            16,
+            1.0,
+            2,
+            &SwarmOptions { kernel: Some(KernelFeatures::default()), ..SwarmOptions::default() },
+        )
+        .unwrap();
+        assert_eq!((k.kernel.as_deref(), k.threads, k.steps), (Some("rays"), 1, 10));
     }
 
     #[test]
@@ -219,7 +306,7 @@ mod tests {
         let mut sorted = keys.clone();
         sorted.sort_unstable();
         assert_eq!(keys, sorted, "the keys of the line stay alphabetical: {line}");
-        assert_eq!(keys.len(), 13);
+        assert_eq!(keys.len(), 17);
         let back: SwarmReport = serde_json::from_str(&line).unwrap();
         assert_eq!(back, r);
         assert!(

@@ -3,6 +3,8 @@
 //! machine, the figures, the targets of issue #4 and the peers' published figures
 //! side by side. Nothing in that file is typed by hand.
 
+use crate::report::bench::SwarmOptions;
+use crate::report::kernel::KernelFeatures;
 use crate::run::{build, step_count};
 use crate::scenario::{self, ScenarioError};
 use crate::stats::median;
@@ -59,6 +61,17 @@ pub struct SwarmCase {
     /// Identical processes started at once (1 normally; 2 measures what the machine
     /// gives two independent single-threaded runs, the ceiling of a 2-thread run).
     pub processes: usize,
+    /// With `rab`: which of the medium's paths are on (to cost each kind), and
+    /// otherwise whether the minimal kernel runs instead of the simulator
+    /// (`SwarmOptions::rab` and `board` are not read: `rab` above says it).
+    pub opts: SwarmOptions,
+}
+
+impl SwarmCase {
+    /// `robots` for `sim_seconds` on one thread, IR only, through the simulator.
+    pub fn ir(robots: usize, sim_seconds: f64) -> Self {
+        SwarmCase { robots, sim_seconds, threads: 1, rab: false, processes: 1, opts: SwarmOptions::default() }
+    }
 }
 
 /// One whole-process measurement of a swarm case.
@@ -72,6 +85,9 @@ pub struct SwarmSample {
     pub peak_rss_bytes: u64,
     /// Range & bearing detections received per robot-step (0 without R&B).
     pub messages_per_robot_step: f64,
+    /// Wall time of the simulation inside the process (world built, all steps;
+    /// no start-up), s.
+    pub sim_wall_s: f64,
 }
 
 /// Simulated time of the cost-against-N comparison, s.
@@ -166,7 +182,7 @@ pub fn write_performance_report(
 ) -> Result<String, PerfError> {
     // the same reference run at the start and at the end shows how much the machine's
     // speed drifted while the report ran (a shared virtual machine's does)
-    let reference = SwarmCase { robots: 1000, sim_seconds: 10.0, threads: 1, rab: false, processes: 1 };
+    let reference = SwarmCase::ir(1000, 10.0);
     let (ref_start, _, _) = measure_median(measure, &reference, 3)?;
     let mut md = String::new();
     let _ = writeln!(md, "# Performance\n");
@@ -200,10 +216,7 @@ pub fn write_performance_report(
     let mut rss_100k = 0u64;
     // all sizes in turn, round after round, so that a drift of the machine's speed
     // touches them alike
-    let cases: Vec<SwarmCase> = sizes
-        .iter()
-        .map(|&(n, secs)| SwarmCase { robots: n, sim_seconds: secs, threads: 1, rab: false, processes: 1 })
-        .collect();
+    let cases: Vec<SwarmCase> = sizes.iter().map(|&(n, secs)| SwarmCase::ir(n, secs)).collect();
     let rounds = measure_rounds(measure, &cases, runs)?;
     for (&(n, secs), samples) in sizes.iter().zip(&rounds) {
         let wall = median_wall(samples);
@@ -249,10 +262,7 @@ pub fn write_performance_report(
     );
     let mut ns_per = Vec::new();
     let flat_sizes = [100, 1000, 10_000, 100_000];
-    let cases: Vec<SwarmCase> = flat_sizes
-        .iter()
-        .map(|&n| SwarmCase { robots: n, sim_seconds: FLAT_SECONDS, threads: 1, rab: false, processes: 1 })
-        .collect();
+    let cases: Vec<SwarmCase> = flat_sizes.iter().map(|&n| SwarmCase::ir(n, FLAT_SECONDS)).collect();
     let rounds = measure_rounds(measure, &cases, runs.min(3))?;
     for (&n, samples) in flat_sizes.iter().zip(&rounds) {
         let wall = median_wall(samples);
@@ -274,7 +284,7 @@ pub fn write_performance_report(
     let mut speedups = Vec::new();
     let mut ceilings = Vec::new();
     for (n, secs) in [(1000, 60.0), (10_000, 20.0)] {
-        let one = SwarmCase { robots: n, sim_seconds: secs, threads: 1, rab: false, processes: 1 };
+        let one = SwarmCase::ir(n, secs);
         let two = SwarmCase { threads: 2, ..one };
         let pair = SwarmCase { processes: 2, ..one };
         let rounds = measure_rounds(measure, &[one, two, pair], runs)?;
@@ -296,7 +306,7 @@ pub fn write_performance_report(
          rounds of the ratio within a round."
     );
     // range & bearing
-    let case_ir = SwarmCase { robots: 1000, sim_seconds: 20.0, threads: 1, rab: false, processes: 1 };
+    let case_ir = SwarmCase::ir(1000, 20.0);
     let case_rab = SwarmCase { rab: true, ..case_ir };
     let rounds = measure_rounds(measure, &[case_ir, case_rab], runs)?;
     let ns = |k: usize| median_wall(&rounds[k]) * 1e9 / (1000 * rounds[k][0].steps) as f64;
@@ -315,6 +325,9 @@ pub fn write_performance_report(
          sight, the reflections and, per message, an arctangent for the bearing, two Gaussian draws and an \
          exponential for the noise, and the draws for loss and delivery order.\n"
     );
+    let kinds = rab_by_path_kind(&mut md, measure, runs)?;
+    let rab_flat = rab_against_n(&mut md, measure, runs.min(3))?;
+    let kernel = ir_against_kernel(&mut md, measure, runs)?;
     // paper scenario
     let paper = paper_simulation_s(scenarios, 20)?;
     let _ = writeln!(
@@ -369,6 +382,52 @@ pub fn write_performance_report(
         "| no allocation in the hot loop | none per step | counted by a test (`crates/sim/tests/it/alloc.rs`) | met |\n",
     );
     md.push('\n');
+    let _ = writeln!(md, "## Targets (issue #15)\n\n| target | wanted | measured | |\n|---|---|---|---|");
+    md.push_str(&row(
+        "R&B with reflections, N = 1000",
+        "<= 3x IR only per robot-step",
+        format!(
+            "{rab_ratio:.1}x (section \"Range & bearing at scale\"; by path kind: {:.1}x)",
+            kinds.full_ratio
+        ),
+        rab_ratio <= 3.0,
+    ));
+    let ir_met = kernel.sim_rate >= 2.0e6 || kernel.fraction >= 0.7;
+    md.push_str(&row(
+        "IR only, N = 1000, one thread",
+        ">= 2.0M robot-steps/s or >= 0.7 of the same-run kernel",
+        format!(
+            "{:.2}M robot-steps/s, {:.2} of the kernel's {:.2}M (section \"The IR path against a minimal kernel\")",
+            kernel.sim_rate / 1e6,
+            kernel.fraction,
+            kernel.kernel_rate / 1e6
+        ),
+        ir_met,
+    ));
+    for (k, n) in [1000, 10_000].into_iter().enumerate() {
+        md.push_str(&row(
+            &format!("2 threads, N = {n}"),
+            ">= 1.8x",
+            format!("{:.2}x (two processes at once: {:.2}x)", speedups[k], ceilings[k]),
+            speedups[k] >= 1.8,
+        ));
+    }
+    md.push_str(&row(
+        "cost per robot-step, N = 100 to 100,000, IR only",
+        "rises <= 1.5x",
+        format!("{flat:.2}x (largest / smallest)"),
+        flat <= 1.5,
+    ));
+    md.push_str(&row(
+        "cost per robot-step, N = 100 to 100,000, with R&B",
+        "rises <= 1.5x",
+        format!("{rab_flat:.2}x (largest / smallest)"),
+        rab_flat <= 1.5,
+    ));
+    md.push_str(
+        "| no allocation in the hot loop | none per step | counted by a test (`crates/sim/tests/it/alloc.rs`) | met |\n",
+    );
+    md.push('\n');
     let (ref_end, _, _) = measure_median(measure, &reference, 3)?;
     let _ = writeln!(
         md,
@@ -385,16 +444,178 @@ pub fn write_performance_report(
     Ok(md)
 }
 
+/// Median over rounds of the in-process simulation time, ns per robot-step.
+fn median_ns(samples: &[SwarmSample], robots: usize) -> f64 {
+    median(&samples.iter().map(|s| s.sim_wall_s * 1e9 / (robots as u64 * s.steps) as f64).collect::<Vec<_>>())
+}
+
+/// What the R&B breakdown found: the full medium's cost against IR only, per
+/// robot-step (paired within rounds).
+struct PathKinds {
+    full_ratio: f64,
+}
+
+/// Writes the cost of each kind of range & bearing path at N = 1000: the medium
+/// built up one kind at a time (direct paths; + wall images; + body reflections;
+/// + own returns), each step's cost the difference to the one before.
+fn rab_by_path_kind(md: &mut String, measure: &Measure<'_>, runs: usize) -> Result<PathKinds, PerfError> {
+    let (n, secs) = (1000, 20.0);
+    let ir = SwarmCase::ir(n, secs);
+    let with = |reflections: bool, body: f64, own: bool| SwarmCase {
+        rab: true,
+        opts: SwarmOptions {
+            reflections,
+            body_reflectivity: body,
+            own_returns: own,
+            ..SwarmOptions::default()
+        },
+        ..ir
+    };
+    let body = SwarmOptions::default().body_reflectivity;
+    let rows: [(&str, SwarmCase); 5] = [
+        ("IR only (no R&B)", ir),
+        ("direct paths (`--no-reflections --no-own-returns`)", with(false, body, false)),
+        (
+            "+ wall images of other robots' messages (`--no-own-returns --body-reflectivity 0`)",
+            with(true, 0.0, false),
+        ),
+        ("+ reflections off bodies (`--no-own-returns`)", with(true, body, false)),
+        ("+ own returns: wall feet, corners, bodies (`--rab`, everything)", with(true, body, true)),
+    ];
+    let cases: Vec<SwarmCase> = rows.iter().map(|r| r.1).collect();
+    let rounds = measure_rounds(measure, &cases, runs)?;
+    let _ = writeln!(
+        md,
+        "## Range & bearing by path kind\n\nN = 1000, {secs} s simulated, one thread, the medium built up one \
+         kind of path at a time (`wallfollow bench swarm --rab` and the flags given); ns per robot-step of the \
+         simulation inside the process (no start-up), medians over rounds; each row adds the difference to \
+         the row above. A corner return (off a wall vertex) is one of a robot's own returns, so it is costed \
+         with them: the shipped arenas' and this room's other paths have no corner kind.\n\n\
+         | paths | ns / robot-step | adds | messages / robot-step | x IR only |\n|---|---|---|---|---|"
+    );
+    let mut prev = None;
+    for (k, (name, _)) in rows.iter().enumerate() {
+        let ns = median_ns(&rounds[k], n);
+        let ratio = 1.0 / paired_ratio(&rounds[0], 1.0, &rounds[k], 1.0);
+        let adds = prev.map_or(String::new(), |p: f64| format!("{:+.0}", ns - p));
+        let _ = writeln!(
+            md,
+            "| {name} | {ns:.0} | {adds} | {:.1} | {ratio:.1}x |",
+            rounds[k][0].messages_per_robot_step
+        );
+        prev = Some(ns);
+    }
+    let _ = writeln!(md);
+    Ok(PathKinds { full_ratio: 1.0 / paired_ratio(&rounds[0], 1.0, &rounds[4], 1.0) })
+}
+
+/// Simulated time of the cost-against-N comparison with range & bearing, s.
+const RAB_FLAT_SECONDS: f64 = 2.0;
+
+/// Writes the cost per robot-step against N with range & bearing on (every robot
+/// emitting, reflections on); returns the largest over the smallest.
+fn rab_against_n(md: &mut String, measure: &Measure<'_>, runs: usize) -> Result<f64, PerfError> {
+    let sizes = [100, 1000, 10_000, 100_000];
+    let cases: Vec<SwarmCase> =
+        sizes.iter().map(|&n| SwarmCase { rab: true, ..SwarmCase::ir(n, RAB_FLAT_SECONDS) }).collect();
+    let rounds = measure_rounds(measure, &cases, runs)?;
+    let _ = writeln!(
+        md,
+        "## Cost per robot-step against N, with range & bearing\n\nEvery N over the same {RAB_FLAT_SECONDS} s \
+         of simulated time, every robot emitting, reflections on, one thread; ns per robot-step of the \
+         simulation inside the process (no start-up: the small swarms' runs are short), median of {runs}, \
+         the sizes in turn, round after round.\n\n| N | ns / robot-step | messages / robot-step |\n|---|---|---|"
+    );
+    let mut ns = Vec::new();
+    for (&n, samples) in sizes.iter().zip(&rounds) {
+        let v = median_ns(samples, n);
+        ns.push(v);
+        let _ = writeln!(md, "| {n} | {v:.0} | {:.1} |", samples[0].messages_per_robot_step);
+    }
+    let _ = writeln!(md);
+    Ok(ns.iter().copied().fold(0.0, f64::max) / ns.iter().copied().fold(f64::INFINITY, f64::min))
+}
+
+/// What the kernel comparison found (N = 1000, one thread).
+struct KernelFigures {
+    /// The simulator's IR-only robot-steps/s, median.
+    sim_rate: f64,
+    /// The minimal kernel's robot-steps/s, median.
+    kernel_rate: f64,
+    /// The simulator's speed as a fraction of the kernel's, median over rounds.
+    fraction: f64,
+}
+
+/// Writes the IR path against the minimal kernel (`bench swarm --kernel`) and the
+/// kernel with the real path's features added one at a time, at N = 1000.
+fn ir_against_kernel(
+    md: &mut String,
+    measure: &Measure<'_>,
+    runs: usize,
+) -> Result<KernelFigures, PerfError> {
+    let (n, secs) = (1000, 60.0);
+    let sim = SwarmCase::ir(n, secs);
+    let kernel = |noise: bool, contacts: bool| SwarmCase {
+        opts: SwarmOptions { kernel: Some(KernelFeatures { noise, contacts }), ..SwarmOptions::default() },
+        ..sim
+    };
+    let rows: [(&str, SwarmCase); 4] = [
+        ("kernel: 24 rays, response table, Braitenberg, exact arc (`--kernel`)", kernel(false, false)),
+        ("+ Gaussian noise on the readings (`--kernel-with noise`)", kernel(true, false)),
+        ("+ moves stopped at contacts, clearances (`--kernel-with noise,contacts`)", kernel(true, true)),
+        (
+            "the simulator, IR only: + sub-steps and slides, the conflict pass and re-planning, the \
+             controller and the robots' state (`wallfollow bench swarm`)",
+            sim,
+        ),
+    ];
+    let cases: Vec<SwarmCase> = rows.iter().map(|r| r.1).collect();
+    let rounds = measure_rounds(measure, &cases, runs)?;
+    let work = (n as u64 * rounds[0][0].steps) as f64;
+    let _ = writeln!(
+        md,
+        "## The IR path against a minimal kernel\n\nA lower bound for the IR-only workload, shipped as a \
+         bench mode (`wallfollow bench swarm --kernel`, `crates/experiment/src/report/kernel.rs`): the same \
+         robots, rays, response table, controller weights and arcs, written as one loop over flat arrays, \
+         no contacts, no noise, no logging, one thread. Then the simulator's features added one at a time, \
+         so each row's difference to the row above is what that feature costs. N = {n}, {secs} s \
+         simulated, whole-process runs (start-up included), medians of {runs}; \"of the kernel\" is the \
+         median over rounds of the row's speed against the kernel's in the same round.\n\n\
+         | path | robot-steps/s | ns / robot-step | adds | of the kernel |\n|---|---|---|---|---|"
+    );
+    let mut prev = None;
+    for (k, (name, _)) in rows.iter().enumerate() {
+        let rate = work / median_wall(&rounds[k]);
+        let ns = 1e9 / rate;
+        let of = paired_ratio(&rounds[0], work, &rounds[k], work);
+        let adds = prev.map_or(String::new(), |p: f64| format!("{:+.0}", ns - p));
+        let _ = writeln!(md, "| {name} | {:.0}k | {ns:.0} | {adds} | {of:.2} |", rate / 1e3);
+        prev = Some(ns);
+    }
+    let _ = writeln!(md);
+    Ok(KernelFigures {
+        sim_rate: work / median_wall(&rounds[3]),
+        kernel_rate: work / median_wall(&rounds[0]),
+        fraction: paired_ratio(&rounds[0], work, &rounds[3], work),
+    })
+}
+
 /// What the profiles show (perf record on the swarm workload); qualitative, the
 /// numbers are the generated ones above.
 const PROFILE_NOTES: &str = "## Where the time goes\n\n\
 `perf record` and `valgrind --tool=callgrind` on `wallfollow bench swarm --robots 1000` (IR only) put about \
-half of a step in the IR sensors (`IrScratch::gather` collects the walls and bodies near a robot once, then \
-`IrModel::distance_in` casts 24 rays, 3 per sensor, against them), a fifth in move planning \
-(`WorldView::plan_move`, `first_contact`) and an eighth in the clearances; noise draws and the controller \
-are small. Body queries read one contiguous span of discs per row of grid cells. A step has two parallel \
-phases (sense, decide and plan; then conflicts and clearances) and a short serial part: the grid rebuild, \
-the in-order re-planning of conflicting moves and the clearances near them.\n\n\
+two fifths of a step in the IR sensors (`IrScratch::gather` collects the walls and bodies near a robot once, \
+then `IrModel::distance_in` casts 24 rays, 3 per sensor, against them; the eight Gaussian draws of the noise \
+are almost half of that), a sixth in move planning (`WorldView::plan_move_near`, `first_contact`) and about \
+as much in the conflict and clearance pass; the controller is small. Body queries read one contiguous span \
+of discs per row of grid cells. Work that would be done twice is done once, with results unchanged to the \
+last bit: the sine and cosine of a robot's heading come from its last move's integration when that computed \
+them for the same heading; a move is swept against the bodies the IR sensors gathered (they hold every body \
+the move can touch, in the grid's order) instead of querying the grid again; and one query per robot \
+answers both whether its planned move meets another's and its clearance. A step has two parallel phases \
+(sense, decide and plan; then conflicts and clearances) and a short serial part: the grid rebuild, the \
+in-order re-planning of conflicting moves and the clearances near them. The table \"The IR path against a \
+minimal kernel\" shows what each feature of the real path costs beyond the kernel.\n\n\
 With range & bearing on, each receiver gathers its neighbourhood within 0.8 m once and indexes the bodies by \
 the directions they cover, so a line-of-sight test looks at the one or two bodies in the path's direction, \
 not the whole neighbourhood. A reflection off a body is tried only where it could be strong enough (the \
@@ -404,10 +625,13 @@ detection. What remains is the gather itself and the work of each received messa
 arctangent, the noise draws).\n\n\
 Threads: rayon's workers sleep when idle, and on this machine a worker asleep when a phase's blocks were \
 pushed from inside the pool was woken too late to take part in most phases. So a step runs on one worker \
-while the others stay awake, taking blocks as soon as they appear, and `wallfollow bench swarm` hands all \
-its steps to the threads at once (`Simulation::step_n`, the same steps as calling `step` repeatedly). What \
-keeps the speed-up below the two-process figure is the serial part of each step and the wait for the last \
-block of each phase.\n\n\
+while the others stay awake, and `wallfollow bench swarm` hands all its steps to the threads at once \
+(`Simulation::step_n`, the same steps as calling `step` repeatedly). Within a phase the threads take small \
+blocks of robots (32 per thread) from a shared cursor, one at a time, so a phase ends at most one small \
+block after the first thread runs out of work. What keeps the speed-up below the two-process figure is the \
+serial part of each step and the wait at the end of each phase.\n\n\
 Reproduce: `wallfollow report performance` (this file); the hot pieces alone: \
 `cargo bench -p wallfollow-sim --bench hot`; the paper scenario: `cargo bench -p wallfollow-experiment --bench paper`; \
-one configuration: `wallfollow bench swarm --robots N --sim-seconds S [--threads T] [--rab]`.\n";
+one configuration: `wallfollow bench swarm --robots N --sim-seconds S [--threads T] [--rab]`; the kernel: \
+`wallfollow bench swarm --kernel [--kernel-with noise,contacts]`; one kind of R&B path off: `--rab` with \
+`--no-reflections`, `--no-own-returns` or `--body-reflectivity 0`.\n";
