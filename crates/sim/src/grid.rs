@@ -155,14 +155,35 @@ impl Grid {
     }
 
     /// [`Self::rebuild`] for items that are points (each in one cell), in index order.
+    /// The same contents as [`Self::rebuild`] with `(p, p)` boxes, built by a
+    /// counting sort on each point's one cell (the body grid is rebuilt every step,
+    /// in the serial part of it: the general per-range cell loops were most of its
+    /// cost).
     pub fn rebuild_points(&mut self, points: impl Iterator<Item = Vec2> + Clone) {
         let shape = self.shape;
+        let nx = shape.nx;
         self.ranges.clear();
         self.ranges.extend(points.map(|p| {
             let (x, y) = (shape.col(p.x), shape.row(p.y));
             CellRange { x0: x, y0: y, x1: x, y1: y }
         }));
-        self.index_ranges();
+        self.counts.fill(0);
+        for r in &self.ranges {
+            self.counts[(r.y0 * nx + r.x0) as usize] += 1;
+        }
+        let mut acc = 0u32;
+        for (start, c) in self.starts.iter_mut().zip(self.counts.iter_mut()) {
+            *start = acc;
+            acc += *c;
+            *c = *start; // now the cell's fill cursor
+        }
+        self.starts[shape.len()] = acc;
+        self.items.resize(acc as usize, 0);
+        for (idx, r) in self.ranges.iter().enumerate() {
+            let cell = (r.y0 * nx + r.x0) as usize;
+            self.items[self.counts[cell] as usize] = idx as u32;
+            self.counts[cell] += 1;
+        }
     }
 
     /// Buckets the items of `ranges` by cell (counting sort: counts, offsets, fill).
