@@ -54,18 +54,34 @@ pub fn integrate(pose: Pose, speeds: BodySpeeds, dt: f64) -> Pose {
 /// [`integrate`] given `(sin, cos)` of the start heading (a simulator computes them
 /// once per step and shares them with its sensors).
 #[inline]
-pub fn integrate_from(pose: Pose, (sin0, cos0): (f64, f64), speeds: BodySpeeds, dt: f64) -> Pose {
+pub fn integrate_from(pose: Pose, sin_cos: (f64, f64), speeds: BodySpeeds, dt: f64) -> Pose {
+    integrate_from_keeping(pose, sin_cos, speeds, dt).0
+}
+
+/// [`integrate_from`], also returning `(sin, cos)` of the end heading when it
+/// computed them on the way and they are those of the heading it returns (the
+/// heading needed no wrapping): exactly `(sin(theta), cos(theta))` of the end
+/// pose, so a simulator can reuse them in the next step instead of computing them
+/// again. `None` otherwise.
+#[inline]
+pub fn integrate_from_keeping(
+    pose: Pose,
+    (sin0, cos0): (f64, f64),
+    speeds: BodySpeeds,
+    dt: f64,
+) -> (Pose, Option<(f64, f64)>) {
     let BodySpeeds { v_m_s: v, omega_rad_s: w } = speeds;
     let th1 = pose.theta + w * dt;
-    let (x, y) = if (w * dt).abs() < 1e-9 {
+    let theta = wrap_angle(th1);
+    if (w * dt).abs() < 1e-9 {
         // second-order expansion, exact to rounding for tiny turns
         let mid = pose.theta + 0.5 * w * dt;
-        (pose.x + v * dt * cos(mid), pose.y + v * dt * sin(mid))
-    } else {
-        let k = v / w;
-        (pose.x + k * (sin(th1) - sin0), pose.y - k * (cos(th1) - cos0))
-    };
-    Pose { x, y, theta: wrap_angle(th1) }
+        return (Pose { x: pose.x + v * dt * cos(mid), y: pose.y + v * dt * sin(mid), theta }, None);
+    }
+    let k = v / w;
+    let (s1, c1) = (sin(th1), cos(th1));
+    let end = Pose { x: pose.x + k * (s1 - sin0), y: pose.y - k * (c1 - cos0), theta };
+    (end, (theta.to_bits() == th1.to_bits()).then_some((s1, c1)))
 }
 
 impl Pose {
@@ -93,6 +109,33 @@ impl Pose {
 mod tests {
     use super::*;
     use core::f64::consts::{FRAC_PI_2, PI};
+
+    /// What `integrate_from_keeping` keeps is exactly the end heading's sine and
+    /// cosine, and its pose is `integrate_from`'s, bit for bit.
+    #[test]
+    fn the_kept_sin_cos_are_the_end_headings() {
+        let mut kept = 0;
+        for k in 0..400 {
+            let theta = -3.2 + k as f64 * 0.016;
+            let pose = Pose { x: 0.1, y: -0.2, theta };
+            for w in [-3.7, -0.4, 0.0, 1e-12, 0.9, 3.7] {
+                let s = BodySpeeds { v_m_s: 0.07, omega_rad_s: w };
+                let sc = (sin(wrap_angle(theta)), cos(wrap_angle(theta)));
+                let (end, got) = integrate_from_keeping(pose, sc, s, 0.1);
+                let plain = integrate_from(pose, sc, s, 0.1);
+                assert_eq!((end.x.to_bits(), end.y.to_bits()), (plain.x.to_bits(), plain.y.to_bits()));
+                assert_eq!(end.theta.to_bits(), plain.theta.to_bits());
+                if let Some((sn, cs)) = got {
+                    assert_eq!(
+                        (sn.to_bits(), cs.to_bits()),
+                        (sin(end.theta).to_bits(), cos(end.theta).to_bits())
+                    );
+                    kept += 1;
+                }
+            }
+        }
+        assert!(kept > 1000, "{kept}");
+    }
 
     #[test]
     fn eq2_eq3() {

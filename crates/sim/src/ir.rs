@@ -57,6 +57,12 @@ impl IrModel {
         model
     }
 
+    /// Farthest a body's rim can be from a robot's centre and still be gathered
+    /// for its sensors ([`IrScratch::bodies`]), m.
+    pub fn body_reach_m(&self) -> f64 {
+        self.body_reach_m
+    }
+
     /// Time between two updates of the readings, s (0 = every control period;
     /// [`IrParams::sample_period_s`]).
     pub fn sample_period_s(&self) -> f64 {
@@ -91,7 +97,15 @@ impl IrModel {
     /// own body index (skipped).
     pub fn distance(&self, k: usize, pose: &Pose, me: usize, walls: &Walls, bodies: &Bodies) -> Option<f64> {
         let mut scratch = IrScratch::default();
-        scratch.gather(pose, me, self.reach_m, self.body_reach_m, walls, bodies);
+        scratch.gather(
+            pose,
+            crate::math::sin_cos(pose.theta),
+            me,
+            self.reach_m,
+            self.body_reach_m,
+            walls,
+            bodies,
+        );
         self.distance_in(k, pose, &scratch)
     }
 
@@ -144,7 +158,23 @@ impl IrModel {
         rng: &mut R,
         scratch: &mut IrScratch,
     ) -> [u16; 8] {
-        scratch.gather(pose, me, self.reach_m, self.body_reach_m, walls, bodies);
+        self.sense_at(pose, crate::math::sin_cos(pose.theta), me, walls, bodies, rng, scratch)
+    }
+
+    /// [`Self::sense`] given `(sin, cos)` of the robot's heading (exactly
+    /// `math::sin_cos(pose.theta)`: the simulator keeps them from the last move).
+    #[allow(clippy::too_many_arguments)]
+    pub fn sense_at<R: Rng + ?Sized>(
+        &self,
+        pose: &Pose,
+        sin_cos: (f64, f64),
+        me: usize,
+        walls: &Walls,
+        bodies: &Bodies,
+        rng: &mut R,
+        scratch: &mut IrScratch,
+    ) -> [u16; 8] {
+        scratch.gather(pose, sin_cos, me, self.reach_m, self.body_reach_m, walls, bodies);
         // nothing within reach (the usual case in a swarm): every sensor reads far
         let empty = scratch.segments.is_empty() && scratch.discs.is_empty();
         let mut out = [0u16; 8];
@@ -168,13 +198,28 @@ impl IrModel {
 pub struct IrScratch {
     segments: Vec<Segment>,
     discs: Vec<Disc>,
+    /// The robot index of each of `discs`.
+    disc_index: Vec<u32>,
     sin_cos: (f64, f64),
 }
 
 impl IrScratch {
     /// Buffers with room for `n` nearby walls and bodies.
     pub fn with_capacity(n: usize) -> Self {
-        IrScratch { segments: Vec::with_capacity(n), discs: Vec::with_capacity(n), sin_cos: (0.0, 1.0) }
+        IrScratch {
+            segments: Vec::with_capacity(n),
+            discs: Vec::with_capacity(n),
+            disc_index: Vec::with_capacity(n),
+            sin_cos: (0.0, 1.0),
+        }
+    }
+
+    /// The bodies gathered for the robot last sensed, in the body grid's slot
+    /// order (as every query of [`Bodies`] reports them), with their robot
+    /// indices: every other body whose rim lies within [`IrModel::body_reach_m`]
+    /// of the robot's centre.
+    pub fn bodies(&self) -> (&[Disc], &[u32]) {
+        (&self.discs, &self.disc_index)
     }
 
     /// `(sin, cos)` of the heading of the robot last gathered for.
@@ -184,9 +229,11 @@ impl IrScratch {
 
     /// The walls within `reach` m and the bodies whose rims are within `body_reach`
     /// m of the robot's centre (the others no sensor can read).
+    #[allow(clippy::too_many_arguments)]
     fn gather(
         &mut self,
         pose: &Pose,
+        sin_cos: (f64, f64),
         me: usize,
         reach: f64,
         body_reach: f64,
@@ -195,7 +242,8 @@ impl IrScratch {
     ) {
         self.segments.clear();
         self.discs.clear();
-        self.sin_cos = crate::math::sin_cos(pose.theta);
+        self.disc_index.clear();
+        self.sin_cos = sin_cos;
         let c = pose.position();
         let h = Vec2::new(reach, reach);
         walls.near(c - h, c + h, |_, s| {
@@ -208,6 +256,7 @@ impl IrScratch {
             let r = body_reach + rad;
             if j as usize != me && (centre - c).norm2() <= r * r {
                 self.discs.push(Disc { centre, radius: rad });
+                self.disc_index.push(j);
             }
         });
     }

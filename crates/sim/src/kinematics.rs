@@ -43,6 +43,22 @@ pub fn integrate_from(pose: Pose, sin_cos: (f64, f64), v: f64, omega: f64, dt: f
     from_ck(ck::integrate_from(to_ck(pose), sin_cos, BodySpeeds { v_m_s: v, omega_rad_s: omega }, dt))
 }
 
+/// [`integrate_from`], also returning `(sin, cos)` of the end heading when the
+/// integration computed them (exactly those of the returned heading; see
+/// [`ck::integrate_from_keeping`]): the next step's sensors start from them.
+#[inline]
+pub fn integrate_from_keeping(
+    pose: Pose,
+    sin_cos: (f64, f64),
+    v: f64,
+    omega: f64,
+    dt: f64,
+) -> (Pose, Option<(f64, f64)>) {
+    let (end, kept) =
+        ck::integrate_from_keeping(to_ck(pose), sin_cos, BodySpeeds { v_m_s: v, omega_rad_s: omega }, dt);
+    (from_ck(end), kept)
+}
+
 #[inline]
 fn to_ck(p: Pose) -> ck::Pose {
     ck::Pose { x: p.x, y: p.y, theta: p.theta }

@@ -3,8 +3,8 @@
 //! along it.
 
 use crate::bodies::Bodies;
-use crate::geometry::{Pose, Vec2, sweep_disc_disc, sweep_disc_segment};
-use crate::kinematics::{actual_wheels, body_speeds, integrate_from};
+use crate::geometry::{Disc, Pose, Vec2, sweep_disc_disc, sweep_disc_segment};
+use crate::kinematics::{actual_wheels, body_speeds, integrate_from, integrate_from_keeping};
 use crate::simulation::{Contact, RobotState};
 use crate::spec::RobotSpec;
 use crate::walls::Walls;
@@ -42,6 +42,18 @@ pub(super) struct Move {
     pub wheels: WheelCommand,
     /// What stopped it, if anything.
     pub blocked: Option<Contact>,
+    /// `(sin, cos)` of `to.theta` if the integration computed them (the next
+    /// step's sensing reuses them instead of computing them again).
+    pub end_sin_cos: Option<(f64, f64)>,
+}
+
+impl Move {
+    /// `(sin, cos)` of `theta`, if this move kept those of a heading with the same
+    /// bits (so exactly `math::sin_cos(theta)`).
+    #[inline]
+    pub fn sin_cos_of(&self, theta: f64) -> Option<(f64, f64)> {
+        self.end_sin_cos.filter(|_| self.to.theta.to_bits() == theta.to_bits())
+    }
 }
 
 impl Move {
@@ -77,11 +89,27 @@ impl WorldView<'_> {
 
     /// [`Self::plan_move`] given `(sin, cos)` of the robot's heading.
     pub fn plan_move_from(&self, i: usize, wheels: WheelCommand, dt: f64, sin_cos: (f64, f64)) -> Move {
+        self.plan_move_near(i, wheels, dt, sin_cos, None)
+    }
+
+    /// [`Self::plan_move_from`], with the other bodies the move can touch given as
+    /// `near` (discs and robot indices, in the body grid's slot order, robot `i`
+    /// not among them; at least every body within reach of any point of the move)
+    /// instead of queried from the grid: the same move, as a body out of reach is
+    /// never touched and the grid's queries report the others in the same order.
+    pub fn plan_move_near(
+        &self,
+        i: usize,
+        wheels: WheelCommand,
+        dt: f64,
+        sin_cos: (f64, f64),
+        near: Option<(&[Disc], &[u32])>,
+    ) -> Move {
         let spec = &self.robots[i];
         let (l, r) = actual_wheels(&spec.body, spec.motor_gain, wheels.left_rad_s, wheels.right_rad_s);
         let (v, w) = body_speeds(&spec.body, l, r);
         let start = self.poses[i];
-        let end = integrate_from(start, sin_cos, v, w, dt);
+        let (end, end_sin_cos) = integrate_from_keeping(start, sin_cos, v, w, dt);
         let rad = spec.body.radius_m;
         let n = substeps(w * dt);
         let mut cur = start.position();
@@ -92,7 +120,7 @@ impl WorldView<'_> {
             } else {
                 integrate_from(start, sin_cos, v, w, dt * k as f64 / n as f64).position()
             };
-            match self.first_contact(i, cur, next, rad) {
+            match self.first_contact(i, cur, next, rad, near) {
                 None => cur = next,
                 Some(Hit { fraction: t, normal, with }) => {
                     let len = (next - cur).norm();
@@ -103,7 +131,7 @@ impl WorldView<'_> {
                     let into = rest.dot(normal);
                     let slide = if into < 0.0 { rest - normal * into } else { rest };
                     let target = stop + slide;
-                    match self.first_contact(i, stop, target, rad) {
+                    match self.first_contact(i, stop, target, rad, near) {
                         None => cur = target,
                         Some(Hit { fraction: t2, .. }) => {
                             let l2 = slide.norm();
@@ -121,12 +149,22 @@ impl WorldView<'_> {
             to: Pose { x: cur.x, y: cur.y, theta: end.theta },
             wheels: WheelCommand { left_rad_s: l, right_rad_s: r },
             blocked,
+            end_sin_cos,
         }
     }
 
     /// First contact of robot `i`'s disc moving from `a` to `b` (none if a point
     /// is not finite: such a move is reported by the run, not resolved here).
-    fn first_contact(&self, i: usize, a: Vec2, b: Vec2, rad: f64) -> Option<Hit> {
+    /// The other bodies are `near`'s if given (see [`Self::plan_move_near`]), else
+    /// the grid's.
+    fn first_contact(
+        &self,
+        i: usize,
+        a: Vec2,
+        b: Vec2,
+        rad: f64,
+        near: Option<(&[Disc], &[u32])>,
+    ) -> Option<Hit> {
         if !(a.x.is_finite() && a.y.is_finite() && b.x.is_finite() && b.y.is_finite()) {
             return None;
         }
@@ -145,14 +183,8 @@ impl WorldView<'_> {
         });
         // other robots: the grid holds start-of-step positions; robots move at most
         // a few mm per step, so widen the query by the largest possible move
-        let slack = self.max_step_m;
-        self.bodies.near(lo - Vec2::new(slack, slack), hi + Vec2::new(slack, slack), |j| {
-            let j = j as usize;
-            if j == i {
-                return;
-            }
-            let c = self.poses[j].position();
-            if let Some(t) = sweep_disc_disc(a, b, rad, c, self.radii[j])
+        let mut body = |j: usize, c: Vec2, rc: f64| {
+            if let Some(t) = sweep_disc_disc(a, b, rad, c, rc)
                 && best.is_none_or(|bb| t < bb.fraction)
             {
                 let p = a + (b - a) * t;
@@ -161,6 +193,19 @@ impl WorldView<'_> {
                     normal: (p - c).normalized(),
                     with: Contact::Robot(j as RobotId),
                 });
+            }
+        };
+        if let Some((discs, index)) = near {
+            for (d, &j) in discs.iter().zip(index) {
+                body(j as usize, d.centre, d.radius);
+            }
+            return best;
+        }
+        let slack = self.max_step_m;
+        self.bodies.near(lo - Vec2::new(slack, slack), hi + Vec2::new(slack, slack), |j| {
+            let j = j as usize;
+            if j != i {
+                body(j, self.poses[j].position(), self.radii[j]);
             }
         });
         best

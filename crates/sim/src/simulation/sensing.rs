@@ -118,6 +118,13 @@ thread_local! {
         std::cell::RefCell::new((IrScratch::with_capacity(32), RabScratch::with_capacity(128)));
 }
 
+/// Calls `f` with this thread's IR buffers: right after
+/// [`SenseCtx::sense_and_decide`] said it gathered, what is near the robot it
+/// sensed.
+pub(super) fn with_ir_scratch<R>(f: impl FnOnce(&IrScratch) -> R) -> R {
+    SCRATCH.with_borrow(|(ir, _)| f(ir))
+}
+
 /// What sensing reads: the sensor models and the world at the start of the step.
 pub(super) struct SenseCtx<'a> {
     pub ir: &'a IrModel,
@@ -137,17 +144,26 @@ pub(super) struct SenseCtx<'a> {
 }
 
 impl SenseCtx<'_> {
-    /// Senses and decides for robot `i`; returns `(sin, cos)` of its heading.
-    pub fn sense_and_decide(&self, i: usize, agent: &mut Agent, state: &mut RobotState) -> (f64, f64) {
+    /// Senses and decides for robot `i`; returns `(sin, cos)` of its heading
+    /// (`sin_cos` if given: exactly those of its heading, computed before) and
+    /// whether it read the IR sensors now (then this thread's IR buffers hold what
+    /// is near the robot until the next sensing on this thread: [`with_ir_scratch`]).
+    pub fn sense_and_decide(
+        &self,
+        i: usize,
+        agent: &mut Agent,
+        state: &mut RobotState,
+        sin_cos: Option<(f64, f64)>,
+    ) -> ((f64, f64), bool) {
         let pose = &self.poses[i];
+        let sin_cos = sin_cos.unwrap_or_else(|| crate::math::sin_cos(pose.theta));
         let period = self.ir.sample_period_s();
         let ir_due = agent.ir_due(period, self.time_s, self.dt, self.step);
         let (mut ir_raw, sin_cos) = SCRATCH.with_borrow_mut(|(ir, rab)| {
-            let (raw, sin_cos) = if ir_due {
-                let raw = self.ir.sense(pose, i, self.walls, self.bodies, &mut agent.ir_rng, ir);
-                (raw, ir.heading_sin_cos())
+            let raw = if ir_due {
+                self.ir.sense_at(pose, sin_cos, i, self.walls, self.bodies, &mut agent.ir_rng, ir)
             } else {
-                (agent.ir_held, crate::math::sin_cos(pose.theta))
+                agent.ir_held
             };
             if self.rab.is_board() {
                 self.rab.receive_board(
@@ -191,6 +207,6 @@ impl SenseCtx<'_> {
         // the command the wheels get now (the one decided `latency_steps` ago)
         state.decision.wheels = agent.delay(state.decision.wheels);
         state.ir_raw = ir_raw;
-        sin_cos
+        (sin_cos, ir_due)
     }
 }

@@ -11,7 +11,7 @@ use super::Simulation;
 use super::contacts::{CLEARANCE_HORIZON_M, update_contacts};
 use super::motion::{Move, WorldView};
 use super::parallel::par_zip3;
-use super::sensing::SenseCtx;
+use super::sensing::{SenseCtx, with_ir_scratch};
 use crate::geometry::Vec2;
 use crate::simulation::Contact;
 
@@ -79,6 +79,7 @@ impl Simulation {
             max_step_m: self.max_step_m,
         };
         let this = &view;
+        let body_reach = self.ir.body_reach_m();
         par_zip3(
             &self.pool,
             self.threads,
@@ -86,8 +87,19 @@ impl Simulation {
             &mut self.states,
             moves,
             &|i, agent, state, m| {
-                let sin_cos = ctx.sense_and_decide(i, agent, state);
-                *m = this.plan_move_from(i, state.decision.wheels, dt, sin_cos);
+                // the heading's (sin, cos) as the last move computed them, if it did
+                // and the heading is still that move's
+                let kept = m.sin_cos_of(ctx.poses[i].theta);
+                let (sin_cos, gathered) = ctx.sense_and_decide(i, agent, state, kept);
+                let wheels = state.decision.wheels;
+                // the bodies the IR sensors gathered hold every one this move can
+                // touch if the robot's radius and longest move lie within their reach
+                // (the move stays within `max_step_m` of the start)
+                *m = if gathered && this.radii[i] + this.max_step_m <= body_reach {
+                    with_ir_scratch(|ir| this.plan_move_near(i, wheels, dt, sin_cos, Some(ir.bodies())))
+                } else {
+                    this.plan_move_from(i, wheels, dt, sin_cos)
+                };
             },
         );
     }
@@ -109,8 +121,9 @@ impl Simulation {
         let this = &view;
         par_zip3(&self.pool, self.threads, conflict, &mut self.poses, &mut self.states, &|i, o, pose, st| {
             let m = &planned[i];
-            let conflicts = matches!(m.blocked, Some(Contact::Robot(_))) || this.conflicts(i, planned);
-            let clearance = this.clearance_with(i, |j| planned[j].to.position());
+            let blocked = matches!(m.blocked, Some(Contact::Robot(_)));
+            let (met, clearance) = this.conflicts_and_clearance(i, planned, !blocked);
+            let conflicts = blocked || met;
             *o = Outcome { conflict: conflicts, touching: st.touching, contacts: st.contacts };
             if !conflicts {
                 m.apply_to(pose, st);
