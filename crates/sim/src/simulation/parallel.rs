@@ -2,10 +2,15 @@
 //! cut into, and the hand-over of a run of steps to the pool's threads. Without the
 //! `parallel` feature everything runs on the calling thread.
 
-/// Blocks of robots per thread in a parallel phase: more blocks than threads let an
-/// idle thread take over work from a busy one (robots near walls cost more).
+/// Blocks of robots per thread in a parallel phase. The threads take blocks one at
+/// a time as they finish the last (robots near walls and each other cost more, so
+/// equal shares would not end together): a phase ends at most one small block
+/// after its first thread runs out of work. With 8 blocks per thread handed out
+/// as rayon jobs, a thread waited half a block at the end of each phase on
+/// average, and more jobs cost more to hand out; taking blocks from a shared
+/// cursor costs one uncontended lock per block.
 #[cfg(feature = "parallel")]
-const CHUNKS_PER_THREAD: usize = 8;
+const CHUNKS_PER_THREAD: usize = 32;
 
 /// The simulation's thread pool, if it runs on more than one thread.
 #[cfg(feature = "parallel")]
@@ -39,16 +44,24 @@ pub(super) fn par_zip3<A: Send, B: Send, C: Send>(
     #[cfg(feature = "parallel")]
     if let Some(pool) = pool {
         let per = a.len().div_ceil(CHUNKS_PER_THREAD * threads.max(1)).max(1);
-        pool.scope(|scope| {
-            for (blk, ((ba, bb), bc)) in
-                a.chunks_mut(per).zip(b.chunks_mut(per)).zip(c.chunks_mut(per)).enumerate()
-            {
-                scope.spawn(move |_| {
-                    for (k, ((x, y), z)) in ba.iter_mut().zip(bb.iter_mut()).zip(bc.iter_mut()).enumerate() {
-                        f(blk * per + k, x, y, z);
-                    }
-                });
+        // the blocks, taken one at a time by whichever thread is free
+        let blocks = std::sync::Mutex::new(
+            a.chunks_mut(per).zip(b.chunks_mut(per)).zip(c.chunks_mut(per)).enumerate(),
+        );
+        let work = || {
+            loop {
+                let next = blocks.lock().unwrap_or_else(|e| e.into_inner()).next();
+                let Some((blk, ((ba, bb), bc))) = next else { break };
+                for (k, ((x, y), z)) in ba.iter_mut().zip(bb.iter_mut()).zip(bc.iter_mut()).enumerate() {
+                    f(blk * per + k, x, y, z);
+                }
             }
+        };
+        pool.scope(|scope| {
+            for _ in 1..threads.max(1) {
+                scope.spawn(|_| work());
+            }
+            work();
         });
         return;
     }
