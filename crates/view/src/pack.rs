@@ -68,29 +68,13 @@ impl Blob {
     /// A column of u16 stored as wrapping differences (angles on a circle of
     /// 65536 steps).
     pub fn u16s_delta(&mut self, name: &str, v: &[u16]) {
-        let mut prev = 0u16;
-        let le: Vec<u8> = v
-            .iter()
-            .flat_map(|&x| {
-                let d = x.wrapping_sub(prev);
-                prev = x;
-                d.to_le_bytes()
-            })
-            .collect();
+        let le: Vec<u8> = wrapping_deltas(v, u16::wrapping_sub).flat_map(u16::to_le_bytes).collect();
         self.push(name, "u16", true, &le);
     }
 
     /// A column of i32 stored as wrapping differences.
     pub fn i32s_delta(&mut self, name: &str, v: &[i32]) {
-        let mut prev = 0i32;
-        let le: Vec<u8> = v
-            .iter()
-            .flat_map(|&x| {
-                let d = x.wrapping_sub(prev);
-                prev = x;
-                d.to_le_bytes()
-            })
-            .collect();
+        let le: Vec<u8> = wrapping_deltas(v, i32::wrapping_sub).flat_map(i32::to_le_bytes).collect();
         self.push(name, "i32", true, &le);
     }
 
@@ -116,22 +100,20 @@ impl Blob {
     }
 }
 
-/// Standard base64 (RFC 4648, with padding).
+/// Each element minus the one before it (the first minus 0), by `sub`.
+fn wrapping_deltas<T: Copy + Default>(v: &[T], sub: fn(T, T) -> T) -> impl Iterator<Item = T> + '_ {
+    let mut prev = T::default();
+    v.iter().map(move |&x| {
+        let d = sub(x, prev);
+        prev = x;
+        d
+    })
+}
+
+/// Standard base64 (RFC 4648, with padding), as the page's `atob` reads it.
 pub fn base64(bytes: &[u8]) -> String {
-    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
-    for chunk in bytes.chunks(3) {
-        let b = [chunk[0], *chunk.get(1).unwrap_or(&0), *chunk.get(2).unwrap_or(&0)];
-        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
-        for k in 0..4 {
-            if k <= chunk.len() {
-                out.push(A[((n >> (18 - 6 * k)) & 63) as usize] as char);
-            } else {
-                out.push('=');
-            }
-        }
-    }
-    out
+    use base64::Engine as _;
+    base64::engine::general_purpose::STANDARD.encode(bytes)
 }
 
 /// `v` rounded to a multiple of `step`, as an integer (saturating).

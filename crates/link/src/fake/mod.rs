@@ -189,6 +189,26 @@ pub(crate) struct RobotSlot {
 }
 
 impl RobotSlot {
+    /// Robot `index` of the scenario, at rest, before any request.
+    fn new(name: String, index: usize) -> Self {
+        RobotSlot {
+            name,
+            index,
+            cmd: [0, 0],
+            ir: [0; 8],
+            steps: [0.0; 2],
+            rab: RegisterFile::new(),
+            status: None,
+            requests: 0,
+            sensed: 0,
+            commanded: 0,
+            period: ([0, 0], None),
+            malformed: 0,
+            dropped: 0,
+            proximity_mode: None,
+        }
+    }
+
     /// Lockstep: every period before `upto` has its command (the speeds and
     /// status now).
     fn finish_periods(&mut self, upto: u64) {
@@ -520,22 +540,7 @@ pub fn run_fake(
                 });
             }
         };
-        slots.push(RobotSlot {
-            name: name.clone(),
-            index,
-            cmd: [0, 0],
-            ir: [0; 8],
-            steps: [0.0; 2],
-            rab: RegisterFile::new(),
-            status: None,
-            requests: 0,
-            sensed: 0,
-            commanded: 0,
-            period: ([0, 0], None),
-            malformed: 0,
-            dropped: 0,
-            proximity_mode: None,
-        });
+        slots.push(RobotSlot::new(name.clone(), index));
         listeners.push(listener);
     }
     let shared = Arc::new(Shared {
@@ -682,20 +687,10 @@ mod tests {
     fn one_robot() -> Shared {
         let slot = RobotSlot {
             name: "leader".into(),
-            index: 0,
-            cmd: [0, 0],
             ir: [1, 2, 3, 4, 5, 6, 7, 4095],
             // 32768.4 steps wrap to -32768 on the wire
             steps: [32768.4, -2.6],
-            rab: RegisterFile::new(),
-            status: None,
-            requests: 0,
-            sensed: 0,
-            commanded: 0,
-            period: ([0, 0], None),
-            malformed: 0,
-            dropped: 0,
-            proximity_mode: None,
+            ..RobotSlot::new(String::new(), 0)
         };
         Shared {
             world: Mutex::new(World {
