@@ -14,6 +14,7 @@
 
 mod controller;
 mod errors;
+mod interrupt;
 mod scenario;
 mod simulation;
 
@@ -65,7 +66,8 @@ pub struct RunOutput {
 /// and ir.csv with `logs`, trajectory.svg and .png with `plots`); without it, keeps the logs in
 /// memory (`logs`) and writes nothing. `threads` >= 1 (results do not depend on
 /// it); `max_output_bytes` as the CLI's `--max-output-bytes` (0: no limit). The
-/// GIL is released while the run goes.
+/// GIL is released while the run goes; Ctrl-C (`KeyboardInterrupt`) stops it
+/// within a step, with nothing written to `out`.
 #[pyfunction]
 #[pyo3(signature = (scenario, out=None, overrides=None, seed=None, threads=1, logs=true, plots=true, max_output_bytes=run::DEFAULT_MAX_OUTPUT_BYTES))]
 #[allow(clippy::too_many_arguments)] // Python keyword arguments
@@ -90,16 +92,19 @@ fn run_scenario(
     let (result, logs) = match &out {
         Some(dir) => {
             let opts = RunOptions { threads, logs, plots, max_output_bytes };
-            let r = py.detach(|| run::run_to_dir_until(s, dir, opts, &stop));
+            let r =
+                interrupt::detach_until_interrupt(py, &stop, || run::run_to_dir_until(s, dir, opts, &stop))?;
             (r.map_err(|e| errors::to_py(&e, e.kind(), Some(&context)))?, None)
         }
         None if logs => {
-            let r = py.detach(|| run::simulate_logged(s, threads, max_output_bytes, &stop));
+            let r = interrupt::detach_until_interrupt(py, &stop, || {
+                run::simulate_logged(s, threads, max_output_bytes, &stop)
+            })?;
             let (r, l) = r.map_err(|e| errors::to_py(&e, e.kind(), Some(&context)))?;
             (r, Some(l))
         }
         None => {
-            let r = py.detach(|| run::simulate(s, threads));
+            let r = interrupt::detach_until_interrupt(py, &stop, || run::simulate_until(s, threads, &stop))?;
             (r.map_err(|e| errors::to_py(&e, e.kind(), Some(&context)))?, None)
         }
     };

@@ -5,6 +5,7 @@ use pyo3::exceptions::{PyKeyError, PyRuntimeError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::sync::{Arc, Mutex};
+use std::time::Instant;
 use wallfollow_experiment::run::{self, provenance_name};
 use wallfollow_experiment::scenario::Scenario;
 use wallfollow_sim::{Provenance, Simulation};
@@ -86,7 +87,8 @@ impl PySimulation {
     }
 
     /// Advances the world by `n` control periods (each `dt_s` s). Without Python
-    /// controllers the GIL is released meanwhile. A Python controller's exception
+    /// controllers the GIL is released meanwhile. Ctrl-C (`KeyboardInterrupt`)
+    /// stops it between steps, the steps done kept. A Python controller's exception
     /// is raised after the step in which it happened (its robot stood still in
     /// that step).
     #[pyo3(signature = (n=1))]
@@ -94,8 +96,20 @@ impl PySimulation {
         let any_python = self.python.iter().any(|&p| p);
         let threads = self.threads;
         if !any_python {
+            // in chunks, checking for Ctrl-C between them: a chunk doubles while
+            // it takes less than the poll period (the same steps as one `step_n`)
             let sim = self.sim()?;
-            py.detach(|| sim.step_n(n));
+            let (mut left, mut chunk) = (n, 1u64);
+            while left > 0 {
+                let k = chunk.min(left);
+                let started = Instant::now();
+                py.detach(|| sim.step_n(k));
+                left -= k;
+                py.check_signals()?;
+                if started.elapsed() < crate::interrupt::POLL {
+                    chunk = chunk.saturating_mul(2);
+                }
+            }
             return Ok(());
         }
         for _ in 0..n {

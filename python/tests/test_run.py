@@ -1,6 +1,7 @@
 """wallfollow.load / run / sweep against the CLI: the same files byte for byte,
 the same summary, the same error messages; the GIL released during long work."""
 
+import _thread
 import json
 import threading
 import time
@@ -169,6 +170,45 @@ def test_the_gil_is_released_while_a_simulation_steps():
     count, elapsed = progress_while(lambda: sim.step(8000))
     assert sim.steps == 8000 and elapsed > 0.1
     assert count > 100_000, (count, elapsed)
+
+
+# 10^6 s simulated: minutes of work, so only an interrupt ends these in time
+LONG = ["experiment.duration_s=1000000"]
+
+
+def ctrl_c_after(seconds):
+    """Delivers a SIGINT-like interrupt to the main thread, as Ctrl-C does."""
+    t = threading.Timer(seconds, _thread.interrupt_main)
+    t.daemon = True
+    t.start()
+    return t
+
+
+def test_ctrl_c_stops_a_long_run_in_memory():
+    ctrl_c_after(0.3)
+    with pytest.raises(KeyboardInterrupt):
+        wallfollow.run(FIG5, overrides=LONG, logs=False)
+
+
+def test_ctrl_c_stops_a_long_run_and_writes_nothing(tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "keep.txt").write_text("already here")
+    ctrl_c_after(0.3)
+    with pytest.raises(KeyboardInterrupt):
+        wallfollow.run(FIG5, out=out, overrides=LONG, logs=False, plots=False)
+    assert [f.name for f in out.iterdir()] == ["keep.txt"]
+
+
+def test_ctrl_c_stops_a_simulation_between_steps():
+    sim = wallfollow.Simulation(FIG5)
+    ctrl_c_after(0.3)
+    with pytest.raises(KeyboardInterrupt):
+        sim.step(10**8)
+    done = sim.steps
+    assert 0 < done < 10**8
+    sim.step(1)  # still usable, the steps done kept
+    assert sim.steps == done + 1
 
 
 def test_sweep_runs_and_reads_results_as_a_dataframe(tmp_path):

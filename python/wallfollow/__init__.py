@@ -233,7 +233,8 @@ def run(
     max_output_bytes: int = DEFAULT_MAX_OUTPUT_BYTES,
 ) -> Result:
     """Runs a scenario (a ``Scenario`` or a scenario file's path) as
-    ``wallfollow run`` does, with the GIL released while it runs.
+    ``wallfollow run`` does, with the GIL released while it runs. Ctrl-C
+    (``KeyboardInterrupt``) stops it within a step, writing nothing.
 
     With ``out=DIR`` it writes exactly the CLI's files there, byte for byte
     (summary.json, world.json; trajectory.csv, detections.csv and ir.csv unless ``logs=False``;

@@ -561,7 +561,13 @@ pub fn provenance_name(p: &Provenance) -> &'static str {
 
 /// Runs a scenario in memory (no files): metrics and paths.
 pub fn simulate(s: &Scenario, threads: usize) -> Result<RunResult, RunError> {
-    run_inner::<Vec<u8>>(s, threads, None, true, &AtomicBool::new(false), u64::MAX, &mut |_| (), None)
+    simulate_until(s, threads, &AtomicBool::new(false))
+}
+
+/// [`simulate`], stopped early with [`RunError::Interrupted`] once `stop` is set
+/// (checked before every step).
+pub fn simulate_until(s: &Scenario, threads: usize, stop: &AtomicBool) -> Result<RunResult, RunError> {
+    run_inner::<Vec<u8>>(s, threads, None, true, stop, u64::MAX, &mut |_| (), None)
 }
 
 /// [`simulate`] with the logs: the result (paths recorded) and trajectory.csv,
