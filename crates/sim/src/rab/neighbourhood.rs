@@ -29,22 +29,6 @@ pub(super) struct Neighbour {
 }
 
 impl Neighbour {
-    /// The neighbour of a receiver at distance `dist` from the centre `centre` of
-    /// robot `index`'s body (radius `radius`, slot `slot`); `k_refl` is
-    /// `range rho_body / 2`, m.
-    #[inline]
-    pub fn new(index: usize, centre: Vec2, radius: f64, dist: f64, k_refl: f64, slot: u32) -> Self {
-        Neighbour {
-            index,
-            centre,
-            radius,
-            dist,
-            refl_thr2: refl_thr2(k_refl, radius, dist),
-            slot,
-            dir_bin: 0,
-        }
-    }
-
     /// Whether this body is one of the receiver's "close" bodies, checked against
     /// every sender (the others reflect only senders within [`CLOSE_M`] of them).
     #[inline]
@@ -132,6 +116,7 @@ const SHORT_SPAN: usize = 4;
 /// 1 along +y, 2 along -x, 3 along -y, in [0, 4] (4 only by rounding just below +x).
 /// One division, no trigonometry.
 #[inline]
+#[cfg(test)]
 fn pseudo_angle(v: Vec2) -> f64 {
     let s = v.x.abs() + v.y.abs();
     if s == 0.0 {
@@ -146,7 +131,26 @@ fn pseudo_angle(v: Vec2) -> f64 {
 /// The direction bin of `v`.
 #[inline]
 fn bin_of(v: Vec2) -> usize {
-    ((pseudo_angle(v) * (BINS as f64 / 4.0)) as usize).min(BINS - 1)
+    bin_at(scaled_pseudo_angle(v))
+}
+
+/// [`pseudo_angle`] times `BINS / 4`, with its arithmetic unchanged but without a
+/// branch (so a loop of it vectorises): a point (`s == 0`) gives NaN, which
+/// [`bin_at`] turns into bin 0 as [`pseudo_angle`]'s 0 is.
+#[inline]
+fn scaled_pseudo_angle(v: Vec2) -> f64 {
+    let s = v.x.abs() + v.y.abs();
+    let t = v.y / s;
+    let right = if v.y < 0.0 { 4.0 + t } else { t };
+    let pa = if v.x >= 0.0 { right } else { 2.0 - t };
+    pa * (BINS as f64 / 4.0)
+}
+
+/// The bin of a scaled pseudo-angle: it is never negative, so the cast truncates
+/// as a floor (and turns NaN into 0).
+#[inline]
+fn bin_at(spa: f64) -> usize {
+    (spa as i32).clamp(0, BINS as i32 - 1) as usize
 }
 
 /// The direction bins a body covers, from `first` to `last` counter-clockwise
@@ -179,10 +183,12 @@ impl BinSpan {
 /// path's direction, so each line-of-sight test against bodies looks at the few
 /// bodies of one bin instead of the whole neighbourhood.
 ///
-/// Everything is built in one pass over the bodies near the receiver, and the
-/// filling of the direction index has no branch per bin (a body that does not
-/// cover a bin is written to its spare place): the branches a mispredicting CPU
-/// pays for were most of the cost of the gathering.
+/// Everything is built in three short passes over the bodies near the receiver:
+/// the ones within reach; their distances, thresholds and pseudo-angles, a loop
+/// without branches that runs two bodies at a time (its square roots and divisions
+/// were most of the gathering); and the neighbours with the direction index, whose
+/// filling has no branch per bin (a body that does not cover a bin is written to
+/// its spare place): the branches a mispredicting CPU pays for were the rest.
 #[derive(Debug, Clone)]
 pub struct RabScratch {
     /// The receiver's position, world frame, m.
@@ -201,6 +207,52 @@ pub struct RabScratch {
     /// Per body slot of [`Bodies`], 1 + its index in `bodies`, or 0 if it is not in
     /// the neighbourhood (only the entries of the last gathering are non-zero).
     hood_of_slot: Vec<u32>,
+    /// The gathering's candidates, one column per quantity (see [`Self::gather`]).
+    cand: Candidates,
+}
+
+/// The bodies within reach of a receiver, filled by the first pass of
+/// [`RabScratch::gather`] (one push each), and the columns its second pass
+/// computes from them: plain numbers, so that the second pass's square roots and
+/// divisions run as a loop the compiler vectorises.
+#[derive(Debug, Clone, Default)]
+struct Candidates {
+    /// The bodies within reach, in the order of [`Bodies::near_discs`].
+    within: Vec<Candidate>,
+    /// Second pass: `|centre - r|`, m.
+    dist: Vec<f64>,
+    /// Second pass: the reflection threshold ([`Neighbour::refl_thr2`]), m^2.
+    thr2: Vec<f64>,
+    /// Second pass: the scaled pseudo-angles ([`scaled_pseudo_angle`]) of the
+    /// centre, then of the first and then of the last direction the body covers
+    /// (three runs of one length).
+    pa: Vec<f64>,
+}
+
+/// A body within reach of the receiver.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    /// Robot index.
+    index: u32,
+    /// Slot in [`Bodies`].
+    slot: u32,
+    /// Centre, world frame, m.
+    centre: Vec2,
+    /// `centre - r`, m.
+    v: Vec2,
+    /// Radius, m.
+    rad: f64,
+    /// `|centre - r|^2`, m^2.
+    d2: f64,
+}
+
+impl Candidates {
+    fn clear(&mut self) {
+        self.within.clear();
+        self.dist.clear();
+        self.thr2.clear();
+        self.pa.clear();
+    }
 }
 
 impl Default for RabScratch {
@@ -220,6 +272,7 @@ impl RabScratch {
             bin_len: [0; BINS],
             bin_items: vec![0; BINS * BIN_CAP],
             hood_of_slot: Vec::new(),
+            cand: Candidates::default(),
         }
     }
 
@@ -250,36 +303,72 @@ impl RabScratch {
         self.close.clear();
         self.bin_len = [0; BINS];
         let h = Vec2::new(range, range);
-        let RabScratch { bodies: near, close, bin_len, bin_items, hood_of_slot, .. } = self;
-        bodies.near_discs(r - h, r + h, |j, c, rad, slot| {
-            let j = j as usize;
-            if j == me {
+        // three passes, each with the same arithmetic the one-pass version had (so
+        // every quantity is bit for bit what it was): the bodies within reach;
+        // their distances, thresholds and direction bins, as columns; the
+        // neighbours and the direction index
+        let c = &mut self.cand;
+        c.clear();
+        bodies.near_discs(r - h, r + h, |j, centre, rad, slot| {
+            if j as usize == me {
                 return;
             }
-            let v = c - r;
+            let v = centre - r;
             let reach = range + rad;
             let d2 = v.norm2();
             if d2 > reach * reach {
                 return;
             }
-            let dist = d2.sqrt();
-            let mut nb = Neighbour::new(j, c, rad, dist, k_refl, slot);
-            // `v` is `centre - r` exactly as a test of the direct path forms it
-            nb.dir_bin = bin_of(v) as u8;
-            let k = near.len() as u32;
-            // the direction index: the bins the body covers, widened a little so
-            // that rounding never drops it from a bin it touches (an extra
-            // candidate costs one exact test, nothing else)
-            let a = rad * (1.0 + 1e-9) + 1e-12;
-            // (from `d2`, not `dist`: the two square roots do not wait for each other)
-            let span = if d2 <= a * a {
+            c.within.push(Candidate { index: j, slot, centre, v, rad, d2 });
+        });
+        let n = c.within.len();
+        c.dist.resize(n, 0.0);
+        c.thr2.resize(n, 0.0);
+        c.pa.resize(3 * n, 0.0);
+        {
+            // slices of one length, so the loop has no bounds checks and vectorises
+            let within = &c.within[..n];
+            let (dist, thr2) = (&mut c.dist[..n], &mut c.thr2[..n]);
+            let (pa_dir, rest) = c.pa.split_at_mut(n);
+            let (pa_first, pa_last) = rest.split_at_mut(n);
+            let (pa_first, pa_last) = (&mut pa_first[..n], &mut pa_last[..n]);
+            for k in 0..n {
+                let Candidate { v, rad, d2, .. } = within[k];
+                dist[k] = d2.sqrt();
+                thr2[k] = refl_thr2(k_refl, rad, dist[k]);
+                // `v` is `centre - r` exactly as a test of the direct path forms it
+                pa_dir[k] = scaled_pseudo_angle(v);
+                // the bins the body covers, widened a little so that rounding never
+                // drops it from a bin it touches (an extra candidate costs one exact
+                // test, nothing else); from `d2`, not `dist`: the two square roots
+                // do not wait for each other. A receiver inside the body (then `cw`
+                // is NaN): every direction, below.
+                let a = rad * (1.0 + 1e-9) + 1e-12;
+                let cw = (d2 - a * a).sqrt();
+                pa_first[k] = scaled_pseudo_angle(v * cw - v.perp() * a);
+                pa_last[k] = scaled_pseudo_angle(v * cw + v.perp() * a);
+            }
+        }
+        let RabScratch { bodies: near, close, bin_len, bin_items, hood_of_slot, cand: c, .. } = self;
+        for k in 0..n {
+            let cd = c.within[k];
+            let slot = cd.slot;
+            let nb = Neighbour {
+                index: cd.index as usize,
+                centre: cd.centre,
+                radius: cd.rad,
+                dist: c.dist[k],
+                refl_thr2: c.thr2[k],
+                slot,
+                dir_bin: bin_at(c.pa[k]) as u8,
+            };
+            let a = cd.rad * (1.0 + 1e-9) + 1e-12;
+            let span = if cd.d2 <= a * a {
                 BinSpan { first: 0, last: BINS as u8 - 1 } // the receiver is inside: every direction
             } else {
-                let cw = (d2 - a * a).sqrt();
-                let first = bin_of(v * cw - v.perp() * a);
-                let last = bin_of(v * cw + v.perp() * a);
-                BinSpan { first: first as u8, last: last as u8 }
+                BinSpan { first: bin_at(c.pa[n + k]) as u8, last: bin_at(c.pa[2 * n + k]) as u8 }
             };
+            let k = k as u32;
             let (first, extra) = (span.first as usize, span.extra());
             if extra < SHORT_SPAN {
                 for i in 0..SHORT_SPAN {
@@ -301,7 +390,7 @@ impl RabScratch {
             }
             hood_of_slot[slot as usize] = k + 1;
             near.push(nb);
-        });
+        }
         walls.near(r - h, r + h, |k, seg| {
             if seg.distance(r) <= range {
                 self.segments.push(NearSegment::new(k, *seg, r));
@@ -458,6 +547,24 @@ mod tests {
             let pa = pseudo_angle(Vec2::new(a.cos(), a.sin()));
             assert!(pa > last && (0.0..4.0).contains(&pa), "{a}: {pa} after {last}");
             last = pa;
+        }
+    }
+
+    #[test]
+    fn bin_of_is_the_floor_of_the_pseudo_angle() {
+        let reference = |v: Vec2| ((pseudo_angle(v) * (BINS as f64 / 4.0)) as usize).min(BINS - 1);
+        let mut vs = vec![Vec2::new(0.0, 0.0), Vec2::new(-0.0, 0.0), Vec2::new(1e-300, -1e-300)];
+        for k in 0..20_000 {
+            let a = k as f64 * std::f64::consts::TAU / 20_000.0;
+            vs.push(Vec2::new(a.cos(), a.sin()) * (0.01 + k as f64 * 1e-4));
+        }
+        for k in -8..=8 {
+            // the bins' edges and the axes
+            let a = k as f64 * std::f64::consts::FRAC_PI_4;
+            vs.extend([Vec2::new(a.cos(), a.sin()), Vec2::new(1.0, -0.0), Vec2::new(-1.0, -0.0)]);
+        }
+        for v in vs {
+            assert_eq!(bin_of(v), reference(v), "{v:?}");
         }
     }
 
