@@ -12,6 +12,7 @@
 
 pub mod bench;
 pub mod compare;
+pub mod floor;
 pub mod ir_leader;
 pub mod kernel;
 pub mod paper;

@@ -315,6 +315,11 @@ pub fn write_performance_report(
     // the cost ratio, paired within rounds
     let rab_ratio = 1.0 / paired_ratio(&rounds[0], 1.0, &rounds[1], 1.0);
     let per_message = (ns_rab - ns_ir) / messages.max(1e-9);
+    // the floor with the outputs unchanged: the per-message work alone, for as
+    // many messages as a robot is sent (received ones over 1 - loss)
+    let sent = messages / 0.95;
+    let floor_ns = crate::report::floor::per_message_ns(sent, runs);
+    let floor_ratio = 1.0 + floor_ns * sent / ns_ir;
     let _ = writeln!(
         md,
         "\n## Range & bearing at scale\n\nN = 1000, every robot emitting each step, reflections off walls and \
@@ -323,7 +328,14 @@ pub fn write_performance_report(
          {messages:.1} messages per step (direct paths and reflections, after losses), so range & bearing \
          costs {per_message:.0} ns per received message, everything included: the neighbourhood, the line of \
          sight, the reflections and, per message, an arctangent for the bearing, two Gaussian draws and an \
-         exponential for the noise, and the draws for loss and delivery order.\n"
+         exponential for the noise, and the draws for loss and delivery order.\n\n\
+         That per-message work alone, whatever the geometry (the same functions and random generator as the \
+         medium, in a loop: `crates/experiment/src/report/floor.rs`), costs {floor_ns:.0} ns a message, \
+         {:.0} ns per robot-step for the {sent:.1} messages a robot is sent before losses: {:.0}% of what \
+         range & bearing adds to a step. A medium with the same outputs, to the last bit, must still do it, so \
+         with outputs unchanged range & bearing costs at least {floor_ratio:.1}x IR only here.\n",
+        floor_ns * sent,
+        100.0 * floor_ns * sent / (ns_rab - ns_ir).max(1e-9),
     );
     let kinds = rab_by_path_kind(&mut md, measure, runs)?;
     let rab_flat = rab_against_n(&mut md, measure, runs.min(3))?;
@@ -387,7 +399,8 @@ pub fn write_performance_report(
         "R&B with reflections, N = 1000",
         "<= 3x IR only per robot-step",
         format!(
-            "{rab_ratio:.1}x (section \"Range & bearing at scale\"; by path kind: {:.1}x)",
+            "{rab_ratio:.1}x (section \"Range & bearing at scale\"; by path kind: {:.1}x; the per-message \
+             work alone, the floor with outputs unchanged: {floor_ratio:.1}x)",
             kinds.full_ratio
         ),
         rab_ratio <= 3.0,
