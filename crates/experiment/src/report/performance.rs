@@ -632,7 +632,7 @@ minimal kernel\" shows what each feature of the real path costs beyond the kerne
 With range & bearing on, each receiver gathers its neighbourhood within 0.8 m once and indexes the bodies by \
 the directions they cover, so a line-of-sight test looks at the one or two bodies in the path's direction, \
 not the whole neighbourhood. A reflection off a body is tried only where it could be strong enough (the \
-bound `d_s d_r < range rho a / 2` in `RabMedium::receive_with`, found through a per-step index of close \
+bound `d_s + d_r + 2 d_s d_r / a <= rho range` in `RabMedium::receive_with`, found through a per-step index of close \
 pairs); a property test checks that the pruned reception equals the exhaustive one, detection for \
 detection. What remains is the gather itself and the work of each received message (the bearing's \
 arctangent, the noise draws).\n\n\

@@ -143,12 +143,13 @@ impl RabMedium {
     /// yield nothing (a property test checks the two agree, detection for detection):
     /// - Line of sight to the receiver is tested only against the bodies that cover
     ///   the path's direction ([`RabScratch`]).
-    /// - A reflection off a body of radius `a` has `L_eq = d_s d_r / d_i + d_s` with
-    ///   `d_i < f <= a / 2` (module docs), so `L_eq > 2 d_s d_r / a`. It is received
-    ///   only if `L_eq / rho <= range`, which needs `d_s d_r < range rho a / 2`, where
-    ///   `d_s`, `d_r` are at least the sender's and the receiver's distances to the
-    ///   body's surface. A body far from the receiver therefore reflects only senders
-    ///   close to it, which [`Bodies::close_to`] lists when [`Bodies::index_close`]
+    /// - A reflection off a body of radius `a` has `L_eq = d_s + d_r + d_s d_r / f`
+    ///   with `f <= a / 2` (module docs), so `L_eq >= d_s + d_r + 2 d_s d_r / a`. It is
+    ///   received only if `L_eq / rho <= range`, where `d_s`, `d_r` are at least the
+    ///   sender's and the receiver's distances to the body's surface: so only from
+    ///   senders within a threshold of the body's centre that shrinks as the body is
+    ///   farther from the receiver (`refl_thr2` in `neighbourhood.rs`). A body far
+    ///   from the receiver therefore reflects only senders close to it, which [`Bodies::close_to`] lists when [`Bodies::index_close`]
     ///   was built with [`CLOSE_M`] (otherwise every body is tried).
     #[allow(clippy::too_many_arguments)]
     pub fn receive_with<R: Rng + ?Sized>(

@@ -75,15 +75,22 @@ impl NearSegment {
 /// The squared reflection threshold of a body of radius `rad` whose centre is
 /// `dist` from the receiver (see [`super::RabMedium::receive_with`]); `k_refl` is
 /// `range rho_body / 2`. m^2.
+///
+/// A copy reflected by the body has `L_eq = d_s + d_r + d_s d_r / f` with
+/// `f <= a / 2` (module docs of [`super`]), so `L_eq >= d_s + d_r + 2 d_s d_r / a`,
+/// where `d_r >= D = dist - a` and `d_s >= |s - c| - a` (the reflection point is on
+/// the rim). It is received only if `L_eq <= rho range = 2 k_refl`, which needs
+/// `|s - c| <= a + a (2 k_refl - D) / (a + 2 D)`; the threshold is that bound,
+/// widened by a relative 1e-9 (rounding never drops a copy), squared.
 #[inline]
 fn refl_thr2(k_refl: f64, rad: f64, dist: f64) -> f64 {
     let surface = dist - rad;
-    if surface > 0.0 {
-        let t = k_refl * rad / surface + rad;
-        t * t
-    } else {
-        f64::INFINITY
-    }
+    // with branches only into selects, so that the gathering's loop vectorises
+    let slack = (2.0 * k_refl * (1.0 + 1e-9) - surface).max(0.0);
+    let t = (rad * slack / (rad + 2.0 * surface) + rad) * (1.0 + 1e-9) + 1e-12;
+    // nothing from farther than the bound's `d_s = 0`: no sender is received then
+    let t = if slack > 0.0 { t } else { 0.0 };
+    if surface > 0.0 { t * t } else { f64::INFINITY }
 }
 
 /// Bodies whose reflection threshold is above this (squared, m^2) are the receiver's
