@@ -257,7 +257,8 @@ pub fn write_performance_report(
         md,
         "## Cost per robot-step against N\n\nEvery N over the same {FLAT_SECONDS} s of simulated time (the \
          swarm's state, how often robots are near walls and each other, changes over a run), the sizes run in \
-         turn, round after round.\n\n\
+         turn, round after round; ns per robot-step of the simulation inside the process (no start-up: the \
+         small swarms' runs are short), medians.\n\n\
          | N | ns / robot-step |\n|---|---|"
     );
     let mut ns_per = Vec::new();
@@ -265,8 +266,7 @@ pub fn write_performance_report(
     let cases: Vec<SwarmCase> = flat_sizes.iter().map(|&n| SwarmCase::ir(n, FLAT_SECONDS)).collect();
     let rounds = measure_rounds(measure, &cases, runs.min(3))?;
     for (&n, samples) in flat_sizes.iter().zip(&rounds) {
-        let wall = median_wall(samples);
-        let ns = wall * 1e9 / (n as u64 * samples[0].steps) as f64;
+        let ns = median_ns(samples, n);
         ns_per.push(ns);
         let _ = writeln!(md, "| {n} | {ns:.0} |");
     }
