@@ -17,6 +17,7 @@ use std::hint::black_box;
 use std::time::Instant;
 use wallfollow_sim::math::{atan2, exp, wrap_angle};
 use wallfollow_sim::normal::standard_normal;
+use wallfollow_sim::{RabParams, RangeNoise};
 
 /// One received message as the loop keeps it: range estimate, m; bearing, rad;
 /// true bearing, rad.
@@ -27,26 +28,41 @@ struct Message {
     true_bearing_rad: f64,
 }
 
-/// The per-message work of one reception of `out.len()` messages from the
-/// points `at` (receiver frame, m): noise, bearing, loss and delivery order, with
-/// the medium's default noise (range sigma 0.3 of ln, bearing 2 deg, loss 5 %).
+/// The medium's default noise: sigma of ln(range), bearing sigma (rad), loss
+/// probability (`RabParams::default()`, the swarm benchmark's).
+fn default_noise() -> (f64, f64, f64) {
+    let p = RabParams::default();
+    let sigma = match p.range_noise {
+        RangeNoise::Inverse { sigma } => sigma,
+        // the measured model draws the same one normal (and two exponentials)
+        RangeNoise::Measured => 0.3,
+    };
+    (sigma, p.bearing_noise_rad, p.loss_probability)
+}
+
+/// The per-message work of one reception of `at.len()` messages from the points
+/// `at` (receiver frame, m): noise, bearing, loss and delivery order, with the
+/// medium's default noise ([`default_noise`]).
 fn reception<R: Rng>(at: &[(f64, f64)], rng: &mut R, out: &mut Vec<Message>) {
-    const RANGE_SIGMA: f64 = 0.3;
-    const LOSS: f64 = 0.05;
-    let bearing_sigma = 2.0f64.to_radians();
+    let (range_sigma, bearing_sigma, loss) = default_noise();
     out.clear();
     for &(x, y) in at {
         let d = (x * x + y * y).sqrt();
-        let range_m = d * exp(RANGE_SIGMA * standard_normal(rng));
+        let range_m = d * exp(range_sigma * standard_normal(rng));
         let true_bearing_rad = atan2(y, x);
         let bearing_rad = wrap_angle(true_bearing_rad + standard_normal(rng) * bearing_sigma);
         out.push(Message { range_m, bearing_rad, true_bearing_rad });
     }
-    out.retain(|_| rng.random::<f64>() >= LOSS);
+    out.retain(|_| rng.random::<f64>() >= loss);
     for i in (1..out.len()).rev() {
         let j = rng.random_range(0..=i);
         out.swap(i, j);
     }
+}
+
+/// The messages a robot is sent, before losses, when it receives `received`.
+pub fn sent_of_received(received: f64) -> f64 {
+    received / (1.0 - default_noise().2).max(1e-9)
 }
 
 /// Median wall time, ns, of the per-message work of `per_reception` messages per

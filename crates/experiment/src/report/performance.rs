@@ -317,7 +317,7 @@ pub fn write_performance_report(
     let per_message = (ns_rab - ns_ir) / messages.max(1e-9);
     // the floor with the outputs unchanged: the per-message work alone, for as
     // many messages as a robot is sent (received ones over 1 - loss)
-    let sent = messages / 0.95;
+    let sent = crate::report::floor::sent_of_received(messages);
     let floor_ns = crate::report::floor::per_message_ns(sent, runs);
     let floor_ratio = 1.0 + floor_ns * sent / ns_ir;
     let _ = writeln!(
