@@ -631,7 +631,10 @@ in-order re-planning of conflicting moves and the clearances near them. The tabl
 minimal kernel\" shows what each feature of the real path costs beyond the kernel.\n\n\
 With range & bearing on, each receiver gathers its neighbourhood within 0.8 m once and indexes the bodies by \
 the directions they cover, so a line-of-sight test looks at the one or two bodies in the path's direction, \
-not the whole neighbourhood. A reflection off a body is tried only where it could be strong enough (the \
+not the whole neighbourhood. The gathering runs in three passes: the bodies within reach; their distances, \
+reflection thresholds and direction pseudo-angles, in a loop without branches that the compiler runs two \
+bodies at a time (its square roots and divisions were most of the gathering); then the direction index. The \
+noise streams are ChaCha8, which picks its AVX2 code at run time (the same stream). A reflection off a body is tried only where it could be strong enough (the \
 bound `d_s + d_r + 2 d_s d_r / a <= rho range` in `RabMedium::receive_with`, found through a per-step index of close \
 pairs); a property test checks that the pruned reception equals the exhaustive one, detection for \
 detection. What remains is the gather itself and the work of each received message (the bearing's \
