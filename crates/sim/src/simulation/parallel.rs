@@ -2,15 +2,17 @@
 //! cut into, and the hand-over of a run of steps to the pool's threads. Without the
 //! `parallel` feature everything runs on the calling thread.
 
-/// Blocks of robots per thread in a parallel phase. The threads take blocks one at
-/// a time as they finish the last (robots near walls and each other cost more, so
-/// equal shares would not end together): a phase ends at most one small block
-/// after its first thread runs out of work. With 8 blocks per thread handed out
-/// as rayon jobs, a thread waited half a block at the end of each phase on
-/// average, and more jobs cost more to hand out; taking blocks from a shared
-/// cursor costs one uncontended lock per block.
+/// Fewest robots a thread takes at once in a parallel phase.
 #[cfg(feature = "parallel")]
-const CHUNKS_PER_THREAD: usize = 32;
+const MIN_BLOCK: usize = 4;
+
+/// A part's own thread takes `1 / GUIDE` of what is left of its part at once (at
+/// least [`MIN_BLOCK`]); the others take [`MIN_BLOCK`] robots at a time from its end.
+/// So a thread takes few blocks, and a phase ends at most a few robots after its
+/// first thread runs out of work (robots near walls and each other cost more, so
+/// equal shares would not end together).
+#[cfg(feature = "parallel")]
+const GUIDE: usize = 8;
 
 /// The simulation's thread pool, if it runs on more than one thread.
 #[cfg(feature = "parallel")]
@@ -30,9 +32,57 @@ pub(super) fn pool_of(threads: usize) -> PoolRef {
     None
 }
 
+/// Most parts a parallel phase's robots are split into (one per thread; with more
+/// threads, threads share parts).
+#[cfg(feature = "parallel")]
+const MAX_PARTS: usize = 8;
+
+/// Items `first..` of three slices, not taken yet.
+#[cfg(feature = "parallel")]
+struct Rest<'s, A, B, C> {
+    first: usize,
+    a: &'s mut [A],
+    b: &'s mut [B],
+    c: &'s mut [C],
+}
+
+#[cfg(feature = "parallel")]
+impl<'s, A, B, C> Rest<'s, A, B, C> {
+    /// Splits off the first `k` items (at most all).
+    fn split_front(&mut self, k: usize) -> Rest<'s, A, B, C> {
+        let k = k.min(self.a.len());
+        let (a, ta) = std::mem::take(&mut self.a).split_at_mut(k);
+        let (b, tb) = std::mem::take(&mut self.b).split_at_mut(k);
+        let (c, tc) = std::mem::take(&mut self.c).split_at_mut(k);
+        let first = self.first;
+        *self = Rest { first: first + k, a: ta, b: tb, c: tc };
+        Rest { first, a, b, c }
+    }
+
+    /// Splits off the last `k` items (at most all).
+    fn split_back(&mut self, k: usize) -> Rest<'s, A, B, C> {
+        let front = self.split_front(self.a.len() - k.min(self.a.len()));
+        std::mem::replace(self, front)
+    }
+}
+
+/// One thread's part of a phase's robots: those not taken yet. Aligned to a cache
+/// line so the threads' locks do not share one.
+#[cfg(feature = "parallel")]
+#[repr(align(128))]
+struct Part<T>(std::sync::Mutex<T>);
+
 /// Runs `f(i, &mut a[i], &mut b[i], &mut c[i])` for every index, on the pool's
 /// threads in contiguous blocks if there is a pool (the order of calls does not
 /// matter: each call reads shared state only and writes its own items).
+///
+/// Each thread owns a contiguous part of the robots (the same every step, so their
+/// data stays in that core's cache) and takes its blocks from the front; a thread
+/// whose part is done takes blocks from the end of another's. Taken from one
+/// shared cursor, a robot's block changed threads from step to step, and its
+/// agent, state and move moved between the cores' caches: on a 2-core VM this
+/// took 2 threads at N = 1000 from 1.66x to 1.77x the speed of one (median of 20
+/// paired runs of `wallfollow bench swarm`).
 pub(super) fn par_zip3<A: Send, B: Send, C: Send>(
     pool: &PoolRef,
     threads: usize,
@@ -43,22 +93,45 @@ pub(super) fn par_zip3<A: Send, B: Send, C: Send>(
 ) {
     #[cfg(feature = "parallel")]
     if let Some(pool) = pool {
-        let per = a.len().div_ceil(CHUNKS_PER_THREAD * threads.max(1)).max(1);
-        // the blocks, taken one at a time by whichever thread is free
-        let blocks = std::sync::Mutex::new(
-            a.chunks_mut(per).zip(b.chunks_mut(per)).zip(c.chunks_mut(per)).enumerate(),
-        );
+        let threads = threads.max(1);
+        let n = a.len().min(b.len()).min(c.len());
+        let parts = threads.min(MAX_PARTS);
+        let mut rest = Rest { first: 0, a: &mut a[..n], b: &mut b[..n], c: &mut c[..n] };
+        let split: [Part<Rest<'_, A, B, C>>; MAX_PARTS] = std::array::from_fn(|p| {
+            let end = if p < parts { (p + 1) * n / parts } else { n };
+            Part(std::sync::Mutex::new(rest.split_front(end - rest.first)))
+        });
+        let run = |blk: Rest<'_, A, B, C>| {
+            for (k, ((x, y), z)) in blk.a.iter_mut().zip(blk.b.iter_mut()).zip(blk.c.iter_mut()).enumerate() {
+                f(blk.first + k, x, y, z);
+            }
+        };
         let work = || {
+            let me = rayon::current_thread_index().unwrap_or(0) % parts;
+            let lock = |p: usize| split[p].0.lock().unwrap_or_else(|e| e.into_inner());
             loop {
-                let next = blocks.lock().unwrap_or_else(|e| e.into_inner()).next();
-                let Some((blk, ((ba, bb), bc))) = next else { break };
-                for (k, ((x, y), z)) in ba.iter_mut().zip(bb.iter_mut()).zip(bc.iter_mut()).enumerate() {
-                    f(blk * per + k, x, y, z);
+                let blk = {
+                    let mut part = lock(me);
+                    let k = (part.a.len() / GUIDE).max(MIN_BLOCK);
+                    part.split_front(k)
+                };
+                if blk.a.is_empty() {
+                    break;
+                }
+                run(blk);
+            }
+            for q in (1..parts).map(|d| (me + d) % parts) {
+                loop {
+                    let blk = lock(q).split_back(MIN_BLOCK);
+                    if blk.a.is_empty() {
+                        break;
+                    }
+                    run(blk);
                 }
             }
         };
         pool.scope(|scope| {
-            for _ in 1..threads.max(1) {
+            for _ in 1..threads {
                 scope.spawn(|_| work());
             }
             work();
