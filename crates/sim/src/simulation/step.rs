@@ -37,7 +37,7 @@ impl Simulation {
         self.sense_and_plan(&mut moves);
         self.apply_unconflicted(&moves, &mut conflict);
         self.replan_conflicting(&conflict);
-        self.refresh_near_replanned(&moves, &conflict);
+        self.refresh_near_replanned(&moves, &mut conflict);
         self.moves = moves;
         self.conflict = conflict;
         self.steps += 1;
@@ -147,27 +147,42 @@ impl Simulation {
     /// Phase 5: recomputes a clearance computed from the planned moves if its query could
     /// see a robot whose move was re-planned (a query reads the bodies whose
     /// start-of-step centres lie within its box, widened by the largest radius), and
-    /// redoes the contact update from the state before the step.
-    fn refresh_near_replanned(&mut self, moves: &[Move], conflict: &[Outcome]) {
+    /// redoes the contact update from the state before the step. The robots to redo
+    /// are marked here; their clearances are recomputed in parallel (each reads the
+    /// poses as they are now and writes its own robot's state).
+    fn refresh_near_replanned(&mut self, moves: &[Move], conflict: &mut [Outcome]) {
         let n = self.robots.len();
         let mut dirty = std::mem::take(&mut self.dirty);
         dirty.clear();
         dirty.resize(n, false);
         let reach = CLEARANCE_HORIZON_M + 2.0 * self.bodies.max_radius() + 2.0 * self.max_step_m;
         let h = Vec2::new(reach, reach);
+        let mut any = false;
         for (i, o) in conflict.iter().enumerate() {
             if o.conflict {
+                any = true;
                 dirty[i] = true;
                 let from = moves[i].from;
                 self.bodies.near(from - h, from + h, |k| dirty[k as usize] = true);
             }
         }
-        for k in (0..n).filter(|&k| dirty[k]) {
-            let clearance = self.view().clearance(k);
-            let st = &mut self.states[k];
-            st.touching = conflict[k].touching;
-            st.contacts = conflict[k].contacts;
-            update_contacts(st, clearance);
+        if any {
+            let view = WorldView {
+                robots: &self.robots,
+                walls: &self.walls,
+                bodies: &self.bodies,
+                poses: &self.poses,
+                radii: &self.radii,
+                max_step_m: self.max_step_m,
+            };
+            let this = &view;
+            par_zip3(&self.pool, self.threads, &mut self.states, &mut dirty, conflict, &|k, st, d, o| {
+                if *d {
+                    st.touching = o.touching;
+                    st.contacts = o.contacts;
+                    update_contacts(st, this.clearance(k));
+                }
+            });
         }
         self.dirty = dirty;
     }
