@@ -75,6 +75,48 @@ impl Bodies {
         self.radius.clear();
         self.radius.extend_from_slice(radii);
         self.max_radius = radii.iter().fold(0.0, |a: f64, &b| a.max(b));
+        self.reindex();
+    }
+
+    /// [`Self::rebuild`] for the same bodies moved (the radii of the last rebuild),
+    /// given for each body the cell [`Self::cell_for`] found for its new centre
+    /// (`u32::MAX` where it found none), computed where the bodies were moved: the
+    /// same index, without finding any body's cell here (this runs in the serial
+    /// part of a step).
+    pub fn rebuild_moved(
+        &mut self,
+        centres: impl Iterator<Item = Vec2>,
+        cells: impl Iterator<Item = u32> + Clone,
+    ) {
+        self.pos.clear();
+        self.pos.extend(centres);
+        debug_assert_eq!(self.pos.len(), self.radius.len(), "the same bodies");
+        // every centre inside the grid: the bounding box fits, so `reindex` would
+        // keep the grid and sort the bodies into these cells
+        if self.pos.is_empty() || !self.grid.rebuild_point_cells(cells) {
+            self.reindex();
+            return;
+        }
+        self.index_discs();
+    }
+
+    /// The body grid's cell holding a body centred at `p` if it lies inside the
+    /// grid's cells (then re-indexing there keeps the grid as it is), else `None`.
+    /// Valid until the next rebuild.
+    #[inline]
+    pub fn cell_for(&self, p: Vec2) -> Option<u32> {
+        let s = self.grid.shape();
+        // the comparisons of `reindex`'s bounding-box test, which skips a NaN
+        let outside = p.x < s.origin.x
+            || p.y < s.origin.y
+            || p.x > s.origin.x + s.cell_m * s.nx as f64
+            || p.y > s.origin.y + s.cell_m * s.ny as f64;
+        (!outside).then(|| s.cell_of(p))
+    }
+
+    /// Indexes the centres in `pos`: the grid, reshaped if the bodies' bounding
+    /// box outgrew it, and the discs in its order.
+    fn reindex(&mut self) {
         let (mut lo, mut hi) =
             (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(-f64::INFINITY, -f64::INFINITY));
         for p in &self.pos {
@@ -98,6 +140,11 @@ impl Bodies {
         // bodies are indexed by their centres (one cell each, no de-duplication
         // needed); queries widen their box by the largest radius instead
         self.grid.rebuild_points(self.pos.iter().copied());
+        self.index_discs();
+    }
+
+    /// The discs in the grid's item order; invalidates the close-pair index.
+    fn index_discs(&mut self) {
         self.by_cell.clear();
         let (pos, radius) = (&self.pos, &self.radius);
         self.by_cell.extend(
@@ -254,5 +301,46 @@ impl Bodies {
 impl Default for Bodies {
     fn default() -> Self {
         Self::new()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Everything a query can see of the bodies: each slot's body and disc.
+    fn slots(b: &Bodies) -> Vec<(u32, f64, f64, f64, u32)> {
+        let mut out = Vec::new();
+        let big = Vec2::new(1e300, 1e300);
+        b.near_discs(-big, big, |j, c, r, s| out.push((j, c.x, c.y, r, s)));
+        out
+    }
+
+    /// Re-indexing moved bodies in the cells found for them gives the index a
+    /// rebuild gives, also when a body leaves the grid (it is then reshaped) or a
+    /// centre is not a number.
+    #[test]
+    fn rebuild_moved_is_rebuild() {
+        let start: Vec<Vec2> =
+            (0..60).map(|i| Vec2::new((i % 8) as f64 * 0.3, (i / 8) as f64 * 0.3)).collect();
+        let radii = vec![0.035; start.len()];
+        let moves: [&dyn Fn(usize, Vec2) -> Vec2; 4] = [
+            &|i, p| p + Vec2::new(0.004 * (i % 3) as f64, -0.002),
+            &|i, p| if i == 17 { Vec2::new(40.0, -3.0) } else { p },
+            &|i, p| if i == 5 { Vec2::new(f64::NAN, p.y) } else { p },
+            &|_, p| p - Vec2::new(0.5, 0.5),
+        ];
+        for mv in moves {
+            let moved: Vec<Vec2> = start.iter().enumerate().map(|(i, &p)| mv(i, p)).collect();
+            let mut a = Bodies::new();
+            a.rebuild(start.iter().copied(), &radii);
+            let mut b = a.clone();
+            a.rebuild(moved.iter().copied(), &radii);
+            let cells: Vec<u32> = moved.iter().map(|&p| b.cell_for(p).unwrap_or(u32::MAX)).collect();
+            b.rebuild_moved(moved.iter().copied(), cells.iter().copied());
+            assert_eq!(a.grid.shape(), b.grid.shape());
+            let (sa, sb) = (slots(&a), slots(&b));
+            assert_eq!(format!("{sa:?}"), format!("{sb:?}"));
+        }
     }
 }

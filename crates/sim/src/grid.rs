@@ -123,8 +123,12 @@ pub struct Grid {
     shape: GridShape,
     starts: Vec<u32>,
     items: Vec<u32>,
-    /// Each item's cell range, for de-duplication.
+    /// Each item's cell range, for de-duplication (empty if the items are points).
     ranges: Vec<CellRange>,
+    /// Number of items if they are points (each in one cell, so without ranges), else 0.
+    points: usize,
+    /// Each point's cell, while [`Self::rebuild_points`] sorts them.
+    cells: Vec<u32>,
     counts: Vec<u32>,
 }
 
@@ -136,6 +140,8 @@ impl Grid {
             starts: vec![0; shape.len() + 1],
             items: Vec::new(),
             ranges: Vec::new(),
+            points: 0,
+            cells: Vec::new(),
             counts: vec![0; shape.len()],
         }
     }
@@ -151,6 +157,7 @@ impl Grid {
         let shape = self.shape;
         self.ranges.clear();
         self.ranges.extend(boxes.map(|(lo, hi)| shape.range(lo, hi)));
+        self.points = 0;
         self.index_ranges();
     }
 
@@ -161,15 +168,33 @@ impl Grid {
     /// cost).
     pub fn rebuild_points(&mut self, points: impl Iterator<Item = Vec2> + Clone) {
         let shape = self.shape;
-        let nx = shape.nx;
-        self.ranges.clear();
-        self.ranges.extend(points.map(|p| {
-            let (x, y) = (shape.col(p.x), shape.row(p.y));
-            CellRange { x0: x, y0: y, x1: x, y1: y }
-        }));
+        let mut cells = std::mem::take(&mut self.cells);
+        cells.clear();
+        cells.extend(points.map(|p| shape.cell_of(p)));
+        let sorted = self.sort_cells(cells.iter().copied());
+        debug_assert!(sorted, "every point has a cell");
+        self.cells = cells;
+    }
+
+    /// [`Self::rebuild_points`] given each point's cell instead of the point:
+    /// `cells[i] = shape().cell_of(p_i)` (computed by whoever moved the points, in
+    /// parallel). Returns `false`, leaving the grid to be rebuilt, at the first
+    /// cell that is not one of the grid's (such as `u32::MAX`).
+    pub fn rebuild_point_cells(&mut self, cells: impl Iterator<Item = u32> + Clone) -> bool {
+        self.sort_cells(cells)
+    }
+
+    /// The counting sort of [`Self::rebuild_points`]: items `0..` in `cells`' order,
+    /// each in its one cell. `false` (the grid's contents then undefined) at a cell
+    /// that is not one of the grid's.
+    fn sort_cells(&mut self, cells: impl Iterator<Item = u32> + Clone) -> bool {
+        let len = self.shape.len();
         self.counts.fill(0);
-        for r in &self.ranges {
-            self.counts[(r.y0 * nx + r.x0) as usize] += 1;
+        let mut items = 0;
+        for c in cells.clone() {
+            let Some(n) = self.counts.get_mut(c as usize) else { return false };
+            *n += 1;
+            items += 1;
         }
         let mut acc = 0u32;
         for (start, c) in self.starts.iter_mut().zip(self.counts.iter_mut()) {
@@ -177,13 +202,17 @@ impl Grid {
             acc += *c;
             *c = *start; // now the cell's fill cursor
         }
-        self.starts[shape.len()] = acc;
+        self.starts[len] = acc;
         self.items.resize(acc as usize, 0);
-        for (idx, r) in self.ranges.iter().enumerate() {
-            let cell = (r.y0 * nx + r.x0) as usize;
-            self.items[self.counts[cell] as usize] = idx as u32;
-            self.counts[cell] += 1;
+        for (idx, c) in cells.enumerate() {
+            let cursor = &mut self.counts[c as usize];
+            self.items[*cursor as usize] = idx as u32;
+            *cursor += 1;
         }
+        // the items are points: no ranges to de-duplicate them by
+        self.ranges.clear();
+        self.points = items;
+        true
     }
 
     /// Buckets the items of `ranges` by cell (counting sort: counts, offsets, fill).
@@ -235,9 +264,13 @@ impl Grid {
                 let cell = (row + x) as usize;
                 let (s, e) = (self.starts[cell] as usize, self.starts[cell + 1] as usize);
                 for &it in &self.items[s..e] {
-                    let r = self.ranges[it as usize];
-                    // report an item only in the first query cell it overlaps
-                    if x == r.x0.max(q.x0) && y == r.y0.max(q.y0) {
+                    // report an item only in the first query cell it overlaps (a
+                    // point is in one cell)
+                    let first = self.points > 0 || {
+                        let r = self.ranges[it as usize];
+                        x == r.x0.max(q.x0) && y == r.y0.max(q.y0)
+                    };
+                    if first {
                         f(it);
                     }
                 }
@@ -276,12 +309,12 @@ impl Grid {
 
     /// Number of items.
     pub fn len(&self) -> usize {
-        self.ranges.len()
+        self.ranges.len().max(self.points)
     }
 
     /// Whether the grid holds no items.
     pub fn is_empty(&self) -> bool {
-        self.ranges.is_empty()
+        self.len() == 0
     }
 }
 
@@ -359,7 +392,16 @@ mod tests {
             prop_assert_eq!(gp.items(), g.items());
             let mut via_points = Vec::new();
             gp.point_spans(lo, hi, |s, e| via_points.extend_from_slice(&gp.items()[s..e]));
-            prop_assert_eq!(via_points, via_query);
+            prop_assert_eq!(&via_points, &via_query);
+            // the same grid from the points' cells
+            let mut gc = Grid::new(shape);
+            prop_assert!(gc.rebuild_point_cells(pts.iter().map(|&p| shape.cell_of(p))));
+            prop_assert_eq!(gc.items(), gp.items());
+            prop_assert_eq!(gc.len(), pts.len());
+            let mut via_cells = Vec::new();
+            gc.query(lo, hi, |i| via_cells.push(i));
+            prop_assert_eq!(via_cells, via_query);
+            prop_assert!(!gc.rebuild_point_cells(pts.iter().map(|_| u32::MAX)));
         }
     }
 }

@@ -17,12 +17,20 @@ use crate::simulation::Contact;
 
 /// What the conflict pass finds for one robot: whether its planned move conflicts,
 /// and its contact state before the step (to redo the contact update if its
-/// clearance changes).
-#[derive(Debug, Clone, Copy, Default)]
+/// clearance changes); and, once it has moved, the body grid's cell for the next
+/// step ([`crate::bodies::Bodies::cell_for`], `u32::MAX` for none).
+#[derive(Debug, Clone, Copy)]
 pub(super) struct Outcome {
     conflict: bool,
     touching: bool,
     contacts: u64,
+    cell: u32,
+}
+
+impl Default for Outcome {
+    fn default() -> Self {
+        Outcome { conflict: false, touching: false, contacts: 0, cell: u32::MAX }
+    }
 }
 
 impl Simulation {
@@ -33,10 +41,10 @@ impl Simulation {
         let mut conflict = std::mem::take(&mut self.conflict);
         moves.resize(n, Move::default());
         conflict.resize(n, Outcome::default());
-        self.index_bodies();
+        self.index_bodies(&conflict);
         self.sense_and_plan(&mut moves);
         self.apply_unconflicted(&moves, &mut conflict);
-        self.replan_conflicting(&conflict);
+        self.replan_conflicting(&mut conflict);
         self.refresh_near_replanned(&moves, &mut conflict);
         self.moves = moves;
         self.conflict = conflict;
@@ -44,9 +52,12 @@ impl Simulation {
     }
 
     /// Phase 1: indexes the bodies where they are at the start of the step (and, when
-    /// bodies reflect R&B signals, each one's close neighbours).
-    fn index_bodies(&mut self) {
-        self.bodies.rebuild(self.poses.iter().map(|p| p.position()), &self.radii);
+    /// bodies reflect R&B signals, each one's close neighbours), in the cells the
+    /// last step found for them as it moved them (`conflict`; none before the
+    /// first step).
+    fn index_bodies(&mut self, conflict: &[Outcome]) {
+        let centres = self.poses.iter().map(|p| p.position());
+        self.bodies.rebuild_moved(centres, conflict.iter().map(|o| o.cell));
         let rp = self.rab.params();
         if rp.enabled && rp.reflections && rp.body_reflectivity > 0.0 {
             self.bodies.index_close(crate::rab::CLOSE_M);
@@ -124,22 +135,25 @@ impl Simulation {
             let blocked = matches!(m.blocked, Some(Contact::Robot(_)));
             let (met, clearance) = this.conflicts_and_clearance(i, planned, !blocked);
             let conflicts = blocked || met;
-            *o = Outcome { conflict: conflicts, touching: st.touching, contacts: st.contacts };
+            *o =
+                Outcome { conflict: conflicts, touching: st.touching, contacts: st.contacts, cell: u32::MAX };
             if !conflicts {
                 m.apply_to(pose, st);
                 update_contacts(st, clearance);
+                o.cell = this.bodies.cell_for(pose.position()).unwrap_or(u32::MAX);
             }
         });
     }
 
     /// Phase 4: re-plans the conflicting robots one by one in index order against the
     /// positions so far.
-    fn replan_conflicting(&mut self, conflict: &[Outcome]) {
+    fn replan_conflicting(&mut self, conflict: &mut [Outcome]) {
         let dt = self.dt_s;
-        for (i, o) in conflict.iter().enumerate() {
+        for (i, o) in conflict.iter_mut().enumerate() {
             if o.conflict {
                 let m = self.view().plan_move(i, self.states[i].decision.wheels, dt);
                 m.apply_to(&mut self.poses[i], &mut self.states[i]);
+                o.cell = self.bodies.cell_for(self.poses[i].position()).unwrap_or(u32::MAX);
             }
         }
     }
