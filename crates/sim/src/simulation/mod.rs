@@ -120,8 +120,6 @@ pub struct Simulation {
     moves: Vec<Move>,
     /// Per robot, what the conflict pass found (reused between steps).
     conflict: Vec<Outcome>,
-    /// Robots whose clearance must be recomputed after the conflicting moves.
-    dirty: Vec<bool>,
 }
 
 /// Every number of the world a step computes with is finite, and every size > 0:
@@ -295,7 +293,6 @@ impl Simulation {
             wires: vec![None; spec.robots.len()],
             moves: Vec::new(),
             conflict: Vec::new(),
-            dirty: Vec::new(),
         };
         for i in 0..sim.robots.len() {
             sim.states[i].clearance_m = sim.view().clearance(i);
@@ -420,6 +417,8 @@ impl Simulation {
             for _ in 0..n {
                 sim.step_inner();
             }
+            // the last step's phase 5, which a next step would have done
+            sim.refresh_pending();
         });
     }
 

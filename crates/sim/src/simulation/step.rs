@@ -5,7 +5,11 @@
 //! 3. find the moves that conflict, apply the others and count their contacts from
 //!    the clearances as planned (parallel);
 //! 4. re-plan the conflicting robots one by one in robot order;
-//! 5. recompute the clearances and contacts near re-planned robots.
+//! 5. recompute the clearances and contacts near re-planned robots: the robots are
+//!    marked in phase 4, and each is redone in the next step's phase 2 (parallel),
+//!    or, after the last step of a run of steps, in a pass of its own (parallel).
+//!    Phase 2 reads no clearance or contact, and the next step's grid gives the
+//!    same clearances (see [`Simulation::refresh_pending`]).
 
 use super::Simulation;
 use super::contacts::{CLEARANCE_HORIZON_M, update_contacts};
@@ -13,23 +17,38 @@ use super::motion::{Move, WorldView};
 use super::parallel::par_zip3;
 use super::sensing::{SenseCtx, with_ir_scratch};
 use crate::geometry::Vec2;
-use crate::simulation::Contact;
+use crate::simulation::{Contact, RobotState};
 
 /// What the conflict pass finds for one robot: whether its planned move conflicts,
 /// and its contact state before the step (to redo the contact update if its
-/// clearance changes); and, once it has moved, the body grid's cell for the next
-/// step ([`crate::bodies::Bodies::cell_for`], `u32::MAX` for none).
+/// clearance changes); once it has moved, the body grid's cell for the next step
+/// ([`crate::bodies::Bodies::cell_for`], `u32::MAX` for none); and whether its
+/// clearance and contact update are still to be redone (phase 5).
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Outcome {
     conflict: bool,
     touching: bool,
     contacts: u64,
     cell: u32,
+    redo: bool,
 }
 
 impl Default for Outcome {
     fn default() -> Self {
-        Outcome { conflict: false, touching: false, contacts: 0, cell: u32::MAX }
+        Outcome { conflict: false, touching: false, contacts: 0, cell: u32::MAX, redo: false }
+    }
+}
+
+impl Outcome {
+    /// Redoes robot `i`'s clearance and contact update, from its contact state
+    /// before the step, if it is marked to be redone.
+    #[inline]
+    fn redo(&self, view: &WorldView<'_>, i: usize, st: &mut RobotState) {
+        if self.redo {
+            st.touching = self.touching;
+            st.contacts = self.contacts;
+            update_contacts(st, view.clearance(i));
+        }
     }
 }
 
@@ -42,10 +61,9 @@ impl Simulation {
         moves.resize(n, Move::default());
         conflict.resize(n, Outcome::default());
         self.index_bodies(&conflict);
-        self.sense_and_plan(&mut moves);
+        self.sense_and_plan(&mut moves, &conflict);
         self.apply_unconflicted(&moves, &mut conflict);
-        self.replan_conflicting(&mut conflict);
-        self.refresh_near_replanned(&moves, &mut conflict);
+        self.replan_conflicting(&moves, &mut conflict);
         self.moves = moves;
         self.conflict = conflict;
         self.steps += 1;
@@ -65,8 +83,9 @@ impl Simulation {
     }
 
     /// Phase 2: senses, decides and plans every move, from the state at the start of the
-    /// step (in parallel).
-    fn sense_and_plan(&mut self, moves: &mut [Move]) {
+    /// step (in parallel); first redoes the last step's phase 5 for the robots it
+    /// marked (`last`: the last step's outcomes).
+    fn sense_and_plan(&mut self, moves: &mut [Move], last: &[Outcome]) {
         let dt = self.dt_s;
         let ctx = SenseCtx {
             ir: &self.ir,
@@ -98,6 +117,7 @@ impl Simulation {
             &mut self.states,
             moves,
             &|i, agent, state, m| {
+                last[i].redo(this, i, state);
                 // the heading's (sin, cos) as the last move computed them, if it did
                 // and the heading is still that move's
                 let kept = m.sin_cos_of(ctx.poses[i].theta);
@@ -135,8 +155,13 @@ impl Simulation {
             let blocked = matches!(m.blocked, Some(Contact::Robot(_)));
             let (met, clearance) = this.conflicts_and_clearance(i, planned, !blocked);
             let conflicts = blocked || met;
-            *o =
-                Outcome { conflict: conflicts, touching: st.touching, contacts: st.contacts, cell: u32::MAX };
+            *o = Outcome {
+                conflict: conflicts,
+                touching: st.touching,
+                contacts: st.contacts,
+                cell: u32::MAX,
+                redo: false,
+            };
             if !conflicts {
                 m.apply_to(pose, st);
                 update_contacts(st, clearance);
@@ -146,58 +171,51 @@ impl Simulation {
     }
 
     /// Phase 4: re-plans the conflicting robots one by one in index order against the
-    /// positions so far.
-    fn replan_conflicting(&mut self, conflict: &mut [Outcome]) {
+    /// positions so far, and marks for phase 5 each robot whose clearance, computed
+    /// from the planned moves, could see one of them (a query reads the bodies
+    /// whose start-of-step centres lie within its box, widened by the largest
+    /// radius).
+    fn replan_conflicting(&mut self, moves: &[Move], conflict: &mut [Outcome]) {
         let dt = self.dt_s;
-        for (i, o) in conflict.iter_mut().enumerate() {
-            if o.conflict {
+        let reach = CLEARANCE_HORIZON_M + 2.0 * self.bodies.max_radius() + 2.0 * self.max_step_m;
+        let h = Vec2::new(reach, reach);
+        for i in 0..conflict.len() {
+            if conflict[i].conflict {
                 let m = self.view().plan_move(i, self.states[i].decision.wheels, dt);
                 m.apply_to(&mut self.poses[i], &mut self.states[i]);
-                o.cell = self.bodies.cell_for(self.poses[i].position()).unwrap_or(u32::MAX);
+                conflict[i].cell = self.bodies.cell_for(self.poses[i].position()).unwrap_or(u32::MAX);
+                conflict[i].redo = true;
+                let from = moves[i].from;
+                self.bodies.near(from - h, from + h, |k| conflict[k as usize].redo = true);
             }
         }
     }
 
-    /// Phase 5: recomputes a clearance computed from the planned moves if its query could
-    /// see a robot whose move was re-planned (a query reads the bodies whose
-    /// start-of-step centres lie within its box, widened by the largest radius), and
-    /// redoes the contact update from the state before the step. The robots to redo
-    /// are marked here; their clearances are recomputed in parallel (each reads the
-    /// poses as they are now and writes its own robot's state).
-    fn refresh_near_replanned(&mut self, moves: &[Move], conflict: &mut [Outcome]) {
-        let n = self.robots.len();
-        let mut dirty = std::mem::take(&mut self.dirty);
-        dirty.clear();
-        dirty.resize(n, false);
-        let reach = CLEARANCE_HORIZON_M + 2.0 * self.bodies.max_radius() + 2.0 * self.max_step_m;
-        let h = Vec2::new(reach, reach);
-        let mut any = false;
-        for (i, o) in conflict.iter().enumerate() {
-            if o.conflict {
-                any = true;
-                dirty[i] = true;
-                let from = moves[i].from;
-                self.bodies.near(from - h, from + h, |k| dirty[k as usize] = true);
-            }
-        }
-        if any {
-            let view = WorldView {
-                robots: &self.robots,
-                walls: &self.walls,
-                bodies: &self.bodies,
-                poses: &self.poses,
-                radii: &self.radii,
-                max_step_m: self.max_step_m,
-            };
-            let this = &view;
-            par_zip3(&self.pool, self.threads, &mut self.states, &mut dirty, conflict, &|k, st, d, o| {
-                if *d {
-                    st.touching = o.touching;
-                    st.contacts = o.contacts;
-                    update_contacts(st, this.clearance(k));
-                }
-            });
-        }
-        self.dirty = dirty;
+    /// Phase 5 for the robots the last step marked, if the next step's phase 2 is not
+    /// going to do it (in parallel): recomputes their clearances and redoes their
+    /// contact updates from the state before the step.
+    ///
+    /// A clearance reads the bodies within its horizon of the robot, and the query
+    /// finds all of them in this step's grid (start-of-step centres, each within the
+    /// longest move of where it is now) as in the next step's (the centres where
+    /// they are now); the others do not lower it below the horizon it is capped at.
+    /// So phase 2 may redo them on the next step's grid: the same clearances.
+    pub(super) fn refresh_pending(&mut self) {
+        let mut conflict = std::mem::take(&mut self.conflict);
+        let mut units = vec![(); conflict.len()];
+        let view = WorldView {
+            robots: &self.robots,
+            walls: &self.walls,
+            bodies: &self.bodies,
+            poses: &self.poses,
+            radii: &self.radii,
+            max_step_m: self.max_step_m,
+        };
+        let this = &view;
+        par_zip3(&self.pool, self.threads, &mut self.states, &mut conflict, &mut units, &|i, st, o, _| {
+            o.redo(this, i, st);
+            o.redo = false;
+        });
+        self.conflict = conflict;
     }
 }

@@ -182,6 +182,34 @@ fn step_n_is_n_steps_on_any_thread_count() {
     }
 }
 
+/// Runs of steps of any length give the states single steps give after each run,
+/// on any thread count: a step leaves the clearances and contacts near re-planned
+/// robots to the next step's sensing phase, and a run of steps ends by redoing
+/// them itself (a crowded world, so that moves conflict in most steps).
+#[test]
+fn runs_of_steps_redo_the_last_clearances_on_any_thread_count() {
+    let mut spec = benchmark_world(150, 5);
+    // robots 0.12 m apart instead of 0.25: moves conflict
+    for r in &mut spec.robots {
+        r.pose.x = 0.13 + (r.pose.x - 0.25) * 0.48;
+        r.pose.y = 0.13 + (r.pose.y - 0.25) * 0.48;
+    }
+    let (one, end) = run_sim(&spec, 1, 150);
+    let runs = [1, 2, 3, 5, 8, 13, 21, 34, 63];
+    let touched = end.states().iter().filter(|s| s.contacts > 0).count();
+    assert!(touched > 20, "robots that touched something: {touched}");
+    for threads in [1, 2, 3] {
+        let mut sim = Simulation::new(&spec, braitenbergs(&spec)).unwrap();
+        sim.set_threads(threads);
+        let mut done = 0;
+        for k in runs {
+            sim.step_n(k);
+            done += k as usize;
+            assert_eq!(fingerprint(&sim), one[done - 1], "after {done} steps, in runs, on {threads} threads");
+        }
+    }
+}
+
 /// The board reception model (frames, collisions, queue) is as deterministic: the
 /// same on 1, 2 and 3 threads, for Braitenberg robots and for wall followers.
 #[test]
