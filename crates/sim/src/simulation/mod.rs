@@ -34,7 +34,7 @@ use crate::walls::Walls;
 use motion::{Move, WorldView};
 use parallel::PoolRef;
 use sensing::Agent;
-use step::Outcome;
+use step::{Outcome, Replan};
 use wallfollow_control::{Controller, Decision, Mode, Readings, RobotId, WheelCommand};
 use wire::Epuck2Wire;
 
@@ -120,6 +120,8 @@ pub struct Simulation {
     moves: Vec<Move>,
     /// Per robot, what the conflict pass found (reused between steps).
     conflict: Vec<Outcome>,
+    /// The conflicting robots of a step (reused between steps).
+    replans: Vec<Replan>,
 }
 
 /// Every number of the world a step computes with is finite, and every size > 0:
@@ -293,6 +295,7 @@ impl Simulation {
             wires: vec![None; spec.robots.len()],
             moves: Vec::new(),
             conflict: Vec::new(),
+            replans: Vec::new(),
         };
         for i in 0..sim.robots.len() {
             sim.states[i].clearance_m = sim.view().clearance(i);

@@ -52,6 +52,18 @@ impl Outcome {
     }
 }
 
+/// A conflicting robot to re-plan in phase 4, and its move if it was re-planned
+/// ahead ([`Simulation::replan_ahead`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Replan {
+    robot: u32,
+    ahead: Option<Move>,
+}
+
+/// Fewest conflicting robots in a step for which some are re-planned ahead, in
+/// parallel (fewer are re-planned in less time than a parallel phase costs).
+const REPLAN_AHEAD_MIN: usize = 64;
+
 impl Simulation {
     /// One step: the phases in order.
     pub(super) fn step_inner(&mut self) {
@@ -175,20 +187,69 @@ impl Simulation {
     /// from the planned moves, could see one of them (a query reads the bodies
     /// whose start-of-step centres lie within its box, widened by the largest
     /// radius).
+    ///
+    /// With many conflicting robots, those whose moves no earlier conflicting robot
+    /// can touch are re-planned first, in parallel ([`Replan`]); the loop then only
+    /// applies their moves.
     fn replan_conflicting(&mut self, moves: &[Move], conflict: &mut [Outcome]) {
         let dt = self.dt_s;
+        let mut replans = std::mem::take(&mut self.replans);
+        replans.clear();
+        // room for every robot once: a step with more conflicts than the steps
+        // before must not allocate
+        replans.reserve(conflict.len());
+        replans.extend(
+            conflict
+                .iter()
+                .enumerate()
+                .filter(|(_, o)| o.conflict)
+                .map(|(i, _)| Replan { robot: i as u32, ahead: None }),
+        );
+        if self.pool.is_some() && replans.len() >= REPLAN_AHEAD_MIN {
+            self.replan_ahead(&mut replans, conflict);
+        }
         let reach = CLEARANCE_HORIZON_M + 2.0 * self.bodies.max_radius() + 2.0 * self.max_step_m;
         let h = Vec2::new(reach, reach);
-        for i in 0..conflict.len() {
-            if conflict[i].conflict {
-                let m = self.view().plan_move(i, self.states[i].decision.wheels, dt);
-                m.apply_to(&mut self.poses[i], &mut self.states[i]);
-                conflict[i].cell = self.bodies.cell_for(self.poses[i].position()).unwrap_or(u32::MAX);
-                conflict[i].redo = true;
-                let from = moves[i].from;
-                self.bodies.near(from - h, from + h, |k| conflict[k as usize].redo = true);
-            }
+        for r in &replans {
+            let i = r.robot as usize;
+            let m = r.ahead.unwrap_or_else(|| self.view().plan_move(i, self.states[i].decision.wheels, dt));
+            m.apply_to(&mut self.poses[i], &mut self.states[i]);
+            conflict[i].cell = self.bodies.cell_for(self.poses[i].position()).unwrap_or(u32::MAX);
+            conflict[i].redo = true;
+            let from = moves[i].from;
+            self.bodies.near(from - h, from + h, |k| conflict[k as usize].redo = true);
         }
+        self.replans = replans;
+    }
+
+    /// Re-plans, in parallel, each conflicting robot whose move reads no earlier
+    /// conflicting robot's position: the move phase 4 would plan, since phase 4
+    /// moves only conflicting robots, and only earlier ones before this one.
+    ///
+    /// A move's contact queries read the robots whose start-of-step centres lie in
+    /// boxes around the points of its arc (within the longest move of its start) and
+    /// of its slide along a contact (within twice that), each widened by the
+    /// robot's radius, the sub-step's length and the longest move: all within
+    /// `radius + 5 max_step_m` of its start, with the largest radius the grid adds.
+    fn replan_ahead(&self, replans: &mut [Replan], conflict: &[Outcome]) {
+        let dt = self.dt_s;
+        let view = self.view();
+        let (bodies, poses, states, radii) = (&self.bodies, &self.poses, &self.states, &self.radii);
+        let max_step = self.max_step_m;
+        let mut units = vec![(); replans.len()];
+        let mut more = vec![(); replans.len()];
+        par_zip3(&self.pool, self.threads, replans, &mut units, &mut more, &|_, r, _, _| {
+            let i = r.robot as usize;
+            let reach = radii[i] + 5.0 * max_step;
+            let start = poses[i].position();
+            let mut alone = true;
+            bodies.near(start - Vec2::new(reach, reach), start + Vec2::new(reach, reach), |j| {
+                alone &= !((j as usize) < i && conflict[j as usize].conflict);
+            });
+            if alone {
+                r.ahead = Some(view.plan_move(i, states[i].decision.wheels, dt));
+            }
+        });
     }
 
     /// Phase 5 for the robots the last step marked, if the next step's phase 2 is not

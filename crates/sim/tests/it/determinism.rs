@@ -210,6 +210,21 @@ fn runs_of_steps_redo_the_last_clearances_on_any_thread_count() {
     }
 }
 
+/// A crowd with many conflicting moves per step (some re-planned ahead, in
+/// parallel, on more than one thread) runs the same on 1, 2 and 3 threads.
+#[test]
+fn a_crowd_with_many_conflicts_is_bit_identical_across_threads() {
+    let mut spec = benchmark_world(900, 6);
+    spec.rab.enabled = false;
+    for r in &mut spec.robots {
+        r.pose.x = 0.13 + (r.pose.x - 0.25) * 0.48;
+        r.pose.y = 0.13 + (r.pose.y - 0.25) * 0.48;
+    }
+    let one = run(&spec, 1, 40);
+    assert_eq!(first_difference(&one, &run(&spec, 2, 40)), None, "1 vs 2 threads");
+    assert_eq!(first_difference(&one, &run(&spec, 3, 40)), None, "1 vs 3 threads");
+}
+
 /// The board reception model (frames, collisions, queue) is as deterministic: the
 /// same on 1, 2 and 3 threads, for Braitenberg robots and for wall followers.
 #[test]
