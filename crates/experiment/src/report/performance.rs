@@ -642,10 +642,15 @@ arctangent, the noise draws).\n\n\
 Threads: rayon's workers sleep when idle, and on this machine a worker asleep when a phase's blocks were \
 pushed from inside the pool was woken too late to take part in most phases. So a step runs on one worker \
 while the others stay awake, and `wallfollow bench swarm` hands all its steps to the threads at once \
-(`Simulation::step_n`, the same steps as calling `step` repeatedly). Within a phase the threads take small \
-blocks of robots (32 per thread) from a shared cursor, one at a time, so a phase ends at most one small \
-block after the first thread runs out of work. What keeps the speed-up below the two-process figure is the \
-serial part of each step and the wait at the end of each phase.\n\n\
+(`Simulation::step_n`, the same steps as calling `step` repeatedly). Within a phase each thread owns a \
+contiguous part of the robots, the same every step (so its caches keep them), takes blocks from the front of \
+its part and, when it is done, takes small blocks from the ends of the others' parts, so a phase ends a few \
+robots after the first thread runs out of work. A step has one parallel phase for sensing, deciding and \
+planning (which also recomputes the clearances near the last step's re-planned robots) and one for \
+conflicts and clearances; the grid is re-indexed from the cells the robots' moves recorded, so the serial \
+part of a step is mostly the in-order re-planning of conflicting moves (with many conflicts, the ones no \
+earlier conflicting robot can touch are re-planned ahead, in parallel). What keeps the speed-up below the \
+two-process figure is that serial part and the hand-over at the start and end of each phase.\n\n\
 Reproduce: `wallfollow report performance` (this file); the hot pieces alone: \
 `cargo bench -p wallfollow-sim --bench hot`; the paper scenario: `cargo bench -p wallfollow-experiment --bench paper`; \
 one configuration: `wallfollow bench swarm --robots N --sim-seconds S [--threads T] [--rab]`; the kernel: \
