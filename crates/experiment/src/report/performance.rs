@@ -90,6 +90,10 @@ pub struct SwarmSample {
     pub sim_wall_s: f64,
 }
 
+/// Simulated time of the threads table at N = 1000 and at N = 10,000, s.
+const THREADS_SECONDS_1000: f64 = 300.0;
+const THREADS_SECONDS_10000: f64 = 60.0;
+
 /// Simulated time of the cost-against-N comparison, s.
 const FLAT_SECONDS: f64 = 30.0;
 
@@ -278,12 +282,15 @@ pub fn write_performance_report(
         md,
         "## Threads\n\nThe last column is what the machine itself gives: two identical single-threaded \
          processes started together, their combined robot-steps/s against one alone (the slower of the two \
-         sets the time). No threading of one process can beat it.\n\n\
+         sets the time). No threading of one process can beat it. Runs of {THREADS_SECONDS_1000} s simulated \
+         at N = 1000 and {THREADS_SECONDS_10000} s at N = 10000, a second or more each, so that the start-up and \
+         the host's jitter, which swing the ratio of two runs of a fraction of a second by a tenth or more, weigh \
+         little.\n\n\
          | N | threads | robot-steps/s | speed-up | two processes at once |\n|---|---|---|---|---|"
     );
     let mut speedups = Vec::new();
     let mut ceilings = Vec::new();
-    for (n, secs) in [(1000, 60.0), (10_000, 20.0)] {
+    for (n, secs) in [(1000, THREADS_SECONDS_1000), (10_000, THREADS_SECONDS_10000)] {
         let one = SwarmCase::ir(n, secs);
         let two = SwarmCase { threads: 2, ..one };
         let pair = SwarmCase { processes: 2, ..one };
@@ -362,7 +369,7 @@ pub fn write_performance_report(
         "single-threaded, N = 1000",
         ">= 1.5M robot-steps/s",
         format!(
-            "{:.2}M ({:.0}% of the target; median of the {} runs of this configuration in the two tables above)",
+            "{:.2}M ({:.0}% of the target; median of the {} single-threaded runs at N = 1000 in the two tables above)",
             at_1000 / 1e6,
             at_1000 / 1.5e6 * 100.0,
             at_1000_runs.len()
