@@ -80,9 +80,9 @@ struct Part<T>(std::sync::Mutex<T>);
 /// data stays in that core's cache) and takes its blocks from the front; a thread
 /// whose part is done takes blocks from the end of another's. Taken from one
 /// shared cursor, a robot's block changed threads from step to step, and its
-/// agent, state and move moved between the cores' caches: on a 2-core VM, owned
-/// parts took 2 threads at N = 1000 from 1.53x to 1.65x the speed of one (median
-/// of 30 paired runs of `wallfollow bench swarm`).
+/// agent, state and move moved between the cores' caches, which cost 2 threads a
+/// measurable part of their speed-up (paired runs of `wallfollow bench swarm`;
+/// docs/performance.md has the current figures).
 pub(super) fn par_zip3<A: Send, B: Send, C: Send>(
     pool: &PoolRef,
     threads: usize,
