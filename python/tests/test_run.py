@@ -158,7 +158,8 @@ def progress_while(work):
 
 
 def test_the_gil_is_released_during_a_long_run():
-    count, elapsed = progress_while(lambda: wallfollow.run(FIG5, overrides=["experiment.duration_s=240"], logs=False))
+    # long enough to watch (a tenth of a second or more) however fast the simulator
+    count, elapsed = progress_while(lambda: wallfollow.run(FIG5, overrides=["experiment.duration_s=2400"], logs=False))
     assert elapsed > 0.1
     # a thread holding the GIL throughout would leave this one a handful of
     # switch intervals (5 ms each): it counted all along instead
@@ -167,8 +168,8 @@ def test_the_gil_is_released_during_a_long_run():
 
 def test_the_gil_is_released_while_a_simulation_steps():
     sim = wallfollow.Simulation(FIG5)
-    count, elapsed = progress_while(lambda: sim.step(8000))
-    assert sim.steps == 8000 and elapsed > 0.1
+    count, elapsed = progress_while(lambda: sim.step(80_000))
+    assert sim.steps == 80_000 and elapsed > 0.1
     assert count > 100_000, (count, elapsed)
 
 
