@@ -231,9 +231,10 @@ struct Candidates {
     /// Second pass: the reflection threshold ([`Neighbour::refl_thr2`]), m^2.
     thr2: Vec<f64>,
     /// Second pass: the scaled pseudo-angles ([`scaled_pseudo_angle`]) of the
-    /// centre, then of the first and then of the last direction the body covers
-    /// (three runs of one length).
-    pa: Vec<f64>,
+    /// centre, and of the first and the last direction the body covers.
+    pa_dir: Vec<f64>,
+    pa_first: Vec<f64>,
+    pa_last: Vec<f64>,
 }
 
 /// A body within reach of the receiver.
@@ -258,7 +259,9 @@ impl Candidates {
         self.within.clear();
         self.dist.clear();
         self.thr2.clear();
-        self.pa.clear();
+        self.pa_dir.clear();
+        self.pa_first.clear();
+        self.pa_last.clear();
     }
 }
 
@@ -331,14 +334,14 @@ impl RabScratch {
         let n = c.within.len();
         c.dist.resize(n, 0.0);
         c.thr2.resize(n, 0.0);
-        c.pa.resize(3 * n, 0.0);
+        c.pa_dir.resize(n, 0.0);
+        c.pa_first.resize(n, 0.0);
+        c.pa_last.resize(n, 0.0);
         {
             // slices of one length, so the loop has no bounds checks and vectorises
             let within = &c.within[..n];
             let (dist, thr2) = (&mut c.dist[..n], &mut c.thr2[..n]);
-            let (pa_dir, rest) = c.pa.split_at_mut(n);
-            let (pa_first, pa_last) = rest.split_at_mut(n);
-            let (pa_first, pa_last) = (&mut pa_first[..n], &mut pa_last[..n]);
+            let (pa_dir, pa_first, pa_last) = (&mut c.pa_dir[..n], &mut c.pa_first[..n], &mut c.pa_last[..n]);
             for k in 0..n {
                 let Candidate { v, rad, d2, .. } = within[k];
                 dist[k] = d2.sqrt();
@@ -349,7 +352,8 @@ impl RabScratch {
                 // drops it from a bin it touches (an extra candidate costs one exact
                 // test, nothing else); from `d2`, not `dist`: the two square roots
                 // do not wait for each other. A receiver inside the body (then `cw`
-                // is NaN): every direction, below.
+                // is NaN): every direction, set in the third pass (a select here
+                // keeps the compiler from vectorising the loop).
                 let a = rad * (1.0 + 1e-9) + 1e-12;
                 let cw = (d2 - a * a).sqrt();
                 pa_first[k] = scaled_pseudo_angle(v * cw - v.perp() * a);
@@ -367,13 +371,13 @@ impl RabScratch {
                 dist: c.dist[k],
                 refl_thr2: c.thr2[k],
                 slot,
-                dir_bin: bin_at(c.pa[k]) as u8,
+                dir_bin: bin_at(c.pa_dir[k]) as u8,
             };
             let a = cd.rad * (1.0 + 1e-9) + 1e-12;
             let span = if cd.d2 <= a * a {
                 BinSpan { first: 0, last: BINS as u8 - 1 } // the receiver is inside: every direction
             } else {
-                BinSpan { first: bin_at(c.pa[n + k]) as u8, last: bin_at(c.pa[2 * n + k]) as u8 }
+                BinSpan { first: bin_at(c.pa_first[k]) as u8, last: bin_at(c.pa_last[k]) as u8 }
             };
             let k = k as u32;
             let (first, extra) = (span.first as usize, span.extra());

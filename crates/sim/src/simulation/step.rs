@@ -262,6 +262,10 @@ impl Simulation {
     /// they are now); the others do not lower it below the horizon it is capped at.
     /// So phase 2 may redo them on the next step's grid: the same clearances.
     pub(super) fn refresh_pending(&mut self) {
+        // only phase 4 marks robots, and only near the robots it re-planned
+        if self.replans.is_empty() {
+            return;
+        }
         let mut conflict = std::mem::take(&mut self.conflict);
         let mut units = vec![(); conflict.len()];
         let view = WorldView {
