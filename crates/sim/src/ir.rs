@@ -178,13 +178,14 @@ impl IrModel {
         // nothing within reach (the usual case in a swarm): every sensor reads far
         let empty = scratch.segments.is_empty() && scratch.discs.is_empty();
         let mut out = [0u16; 8];
-        for (k, o) in out.iter_mut().enumerate() {
+        // the eight noise draws, in sensor order (nothing else draws from `rng`)
+        let z: [f64; 8] = crate::normal::standard_normals(rng);
+        for (k, (o, noise)) in out.iter_mut().zip(z).enumerate() {
             let IrResponse { mean, sigma } =
                 match if empty { None } else { self.distance_in(k, pose, scratch) } {
                     Some(d) => self.response(d),
                     None => self.far,
                 };
-            let noise = crate::normal::standard_normal(rng);
             let v = (mean + noise * sigma * self.params.noise_scale).clamp(0.0, 4095.0);
             // round half up; v >= 0
             *o = (v + 0.5) as u16;

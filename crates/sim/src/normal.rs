@@ -74,21 +74,56 @@ fn unit(bits: u64) -> f64 {
 }
 
 /// One standard normal draw (mean 0, standard deviation 1) from `rng`.
+///
+/// The common case (a draw inside its layer's rectangle) is inlined where it is
+/// called; the rest of the method ([`wedge_or_tail`]) is a call of its own.
+#[inline]
 pub fn standard_normal<G: Rng + ?Sized>(rng: &mut G) -> f64 {
+    draw(table(), rng)
+}
+
+/// `N` standard normal draws from `rng`, in order: the same as `N` calls of
+/// [`standard_normal`], with the layer table looked up once.
+#[inline]
+pub fn standard_normals<const N: usize, G: Rng + ?Sized>(rng: &mut G) -> [f64; N] {
     let t = table();
+    std::array::from_fn(|_| draw(t, rng))
+}
+
+/// [`standard_normal`] with its layer table.
+#[inline]
+fn draw<G: Rng + ?Sized>(t: &Ziggurat, rng: &mut G) -> f64 {
+    let bits = rng.next_u64();
+    let i = (bits & 0xff) as usize;
+    let u = 2.0 * unit(bits) - 1.0;
+    let x = u * t.x[i];
+    if x.abs() < t.x[i + 1] {
+        return x;
+    }
+    wedge_or_tail(t, rng, i, u, x)
+}
+
+/// The rest of [`standard_normal`] for a first draw (layer `i`, signed uniform `u`,
+/// `x = u x[i]`) outside its layer's rectangle: the base layer's tail, or the wedge
+/// test; a rejected draw starts again, as a loop of whole draws.
+#[cold]
+#[inline(never)]
+fn wedge_or_tail<G: Rng + ?Sized>(t: &Ziggurat, rng: &mut G, i: usize, u: f64, x: f64) -> f64 {
+    let (mut i, mut u, mut x) = (i, u, x);
     loop {
-        let bits = rng.next_u64();
-        let i = (bits & 0xff) as usize;
-        let u = 2.0 * unit(bits) - 1.0;
-        let x = u * t.x[i];
-        if x.abs() < t.x[i + 1] {
-            return x;
-        }
         if i == 0 {
             return tail(rng, u < 0.0);
         }
         let y = t.f[i] + unit(rng.next_u64()) * (t.f[i + 1] - t.f[i]);
         if y < density(x) {
+            return x;
+        }
+        // a new draw, as the first
+        let bits = rng.next_u64();
+        i = (bits & 0xff) as usize;
+        u = 2.0 * unit(bits) - 1.0;
+        x = u * t.x[i];
+        if x.abs() < t.x[i + 1] {
             return x;
         }
     }
@@ -161,6 +196,51 @@ mod tests {
         }
         // 12 bins: chi-square with about 12 degrees of freedom; 40 is far out (p < 1e-4)
         assert!(chi2 < 40.0, "chi-square {chi2} over {bins:?}");
+    }
+
+    /// The method as one loop of whole draws, with no part split off.
+    fn one_loop<G: Rng + ?Sized>(rng: &mut G) -> f64 {
+        let t = table();
+        loop {
+            let bits = rng.next_u64();
+            let i = (bits & 0xff) as usize;
+            let u = 2.0 * unit(bits) - 1.0;
+            let x = u * t.x[i];
+            if x.abs() < t.x[i + 1] {
+                return x;
+            }
+            if i == 0 {
+                return tail(rng, u < 0.0);
+            }
+            let y = t.f[i] + unit(rng.next_u64()) * (t.f[i + 1] - t.f[i]);
+            if y < density(x) {
+                return x;
+            }
+        }
+    }
+
+    /// Split into its inlined common case and its cold rest, the sampler draws what
+    /// the one loop draws, bit for bit, from the same stream, one at a time or
+    /// eight at a time, wedges and tails included (a million draws hold about 260
+    /// from the tail and about 2,700 beyond 3 sigma).
+    #[test]
+    fn the_split_sampler_is_the_one_loop() {
+        let (mut a, mut b) = (ChaCha8Rng::seed_from_u64(5), ChaCha8Rng::seed_from_u64(5));
+        let mut slow = 0;
+        for _ in 0..1_000_000 {
+            let (x, y) = (standard_normal(&mut a), one_loop(&mut b));
+            assert_eq!(x.to_bits(), y.to_bits());
+            slow += usize::from(x.abs() >= 3.0);
+        }
+        assert_eq!(a.next_u64(), b.next_u64(), "the streams end in the same place");
+        // and eight at a time
+        for _ in 0..100_000 {
+            let x: [f64; 8] = standard_normals(&mut a);
+            let y: [f64; 8] = std::array::from_fn(|_| one_loop(&mut b));
+            assert_eq!(x.map(f64::to_bits), y.map(f64::to_bits));
+        }
+        assert_eq!(a.next_u64(), b.next_u64());
+        assert!(slow > 1000, "{slow} draws beyond 3 sigma");
     }
 
     #[test]
