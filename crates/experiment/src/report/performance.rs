@@ -144,6 +144,22 @@ fn paired_ratio(a: &[SwarmSample], work_a: f64, b: &[SwarmSample], work_b: f64) 
     median(&r)
 }
 
+/// `v` to `decimals` places, or to as many more (at most 4) as it takes for the
+/// printed figure to lie on the same side of `threshold` as `v` itself: a
+/// speed-up of 1.797 printed as "1.80x" beside "missed" for a target of 1.8x
+/// reads as a contradiction.
+fn against(v: f64, decimals: usize, threshold: f64) -> String {
+    let mut d = decimals;
+    loop {
+        let s = format!("{v:.d$}");
+        let shown: f64 = s.parse().unwrap_or(v);
+        if d >= 4 || shown.partial_cmp(&threshold) == v.partial_cmp(&threshold) {
+            return s;
+        }
+        d += 1;
+    }
+}
+
 /// Median wall time of the paper-fig5 simulation (world built, all steps, no logs
 /// or metrics), s, over `runs` runs.
 pub fn paper_simulation_s(scenarios: &Path, runs: usize) -> Result<f64, PerfError> {
@@ -369,9 +385,9 @@ pub fn write_performance_report(
         "single-threaded, N = 1000",
         ">= 1.5M robot-steps/s",
         format!(
-            "{:.2}M ({:.0}% of the target; median of the {} single-threaded runs at N = 1000 in the two tables above)",
-            at_1000 / 1e6,
-            at_1000 / 1.5e6 * 100.0,
+            "{}M ({}% of the target; median of the {} single-threaded runs at N = 1000 in the two tables above)",
+            against(at_1000 / 1e6, 2, 1.5),
+            against(at_1000 / 1.5e6 * 100.0, 0, 100.0),
             at_1000_runs.len()
         ),
         at_1000 >= 1.5e6,
@@ -380,17 +396,27 @@ pub fn write_performance_report(
     md.push_str(&row(
         "2 threads, N >= 1000",
         ">= 1.8x",
-        format!("{sp:.2}x (worst of N = 1000, 10000; two processes at once: {ceiling:.2}x)"),
+        format!("{}x (worst of N = 1000, 10000; two processes at once: {ceiling:.2}x)", against(sp, 2, 1.8)),
         sp >= 1.8,
     ));
     md.push_str(&row(
         "cost per robot-step, N = 100 to 100,000",
         "rises <= 1.5x",
-        format!("{flat:.2}x (largest / smallest, equal simulated time)"),
+        format!("{}x (largest / smallest, equal simulated time)", against(flat, 2, 1.5)),
         flat <= 1.5,
     ));
-    md.push_str(&row("R&B at N = 1000", "<= 3x IR only", format!("{rab_ratio:.1}x"), rab_ratio <= 3.0));
-    md.push_str(&row("paper scenario", "< 20 ms", format!("{:.1} ms", paper * 1e3), paper < 0.020));
+    md.push_str(&row(
+        "R&B at N = 1000",
+        "<= 3x IR only",
+        format!("{}x", against(rab_ratio, 1, 3.0)),
+        rab_ratio <= 3.0,
+    ));
+    md.push_str(&row(
+        "paper scenario",
+        "< 20 ms",
+        format!("{} ms", against(paper * 1e3, 1, 20.0)),
+        paper < 0.020,
+    ));
     md.push_str(&row(
         "memory, N = 100,000, no logging",
         "< 2 KiB per robot",
@@ -406,8 +432,9 @@ pub fn write_performance_report(
         "R&B with reflections, N = 1000",
         "<= 3x IR only per robot-step",
         format!(
-            "{rab_ratio:.1}x (section \"Range & bearing at scale\"; by path kind: {:.1}x; the per-message \
+            "{}x (section \"Range & bearing at scale\"; by path kind: {:.1}x; the per-message \
              work alone, the floor with outputs unchanged: {floor_ratio:.1}x)",
+            against(rab_ratio, 1, 3.0),
             kinds.full_ratio
         ),
         rab_ratio <= 3.0,
@@ -417,9 +444,9 @@ pub fn write_performance_report(
         "IR only, N = 1000, one thread",
         ">= 2.0M robot-steps/s or >= 0.7 of the same-run kernel",
         format!(
-            "{:.2}M robot-steps/s, {:.2} of the kernel's {:.2}M (section \"The IR path against a minimal kernel\")",
-            kernel.sim_rate / 1e6,
-            kernel.fraction,
+            "{}M robot-steps/s, {} of the kernel's {:.2}M (section \"The IR path against a minimal kernel\")",
+            against(kernel.sim_rate / 1e6, 2, 2.0),
+            against(kernel.fraction, 2, 0.7),
             kernel.kernel_rate / 1e6
         ),
         ir_met,
@@ -428,20 +455,20 @@ pub fn write_performance_report(
         md.push_str(&row(
             &format!("2 threads, N = {n}"),
             ">= 1.8x",
-            format!("{:.2}x (two processes at once: {:.2}x)", speedups[k], ceilings[k]),
+            format!("{}x (two processes at once: {:.2}x)", against(speedups[k], 2, 1.8), ceilings[k]),
             speedups[k] >= 1.8,
         ));
     }
     md.push_str(&row(
         "cost per robot-step, N = 100 to 100,000, IR only",
         "rises <= 1.5x",
-        format!("{flat:.2}x (largest / smallest)"),
+        format!("{}x (largest / smallest)", against(flat, 2, 1.5)),
         flat <= 1.5,
     ));
     md.push_str(&row(
         "cost per robot-step, N = 100 to 100,000, with R&B",
         "rises <= 1.5x",
-        format!("{rab_flat:.2}x (largest / smallest)"),
+        format!("{}x (largest / smallest)", against(rab_flat, 2, 1.5)),
         rab_flat <= 1.5,
     ));
     md.push_str(
@@ -663,3 +690,22 @@ Reproduce: `wallfollow report performance` (this file); the hot pieces alone: \
 one configuration: `wallfollow bench swarm --robots N --sim-seconds S [--threads T] [--rab]`; the kernel: \
 `wallfollow bench swarm --kernel [--kernel-with noise,contacts]`; one kind of R&B path off: `--rab` with \
 `--no-reflections`, `--no-own-returns` or `--body-reflectivity 0`.\n";
+
+#[cfg(test)]
+mod tests {
+    use super::against;
+
+    #[test]
+    fn a_figure_is_printed_on_its_side_of_the_target() {
+        // two places unless they would round onto or across the target
+        assert_eq!(against(1.7971, 2, 1.8), "1.797");
+        assert_eq!(against(1.8004, 2, 1.8), "1.8004");
+        assert_eq!(against(1.8, 2, 1.8), "1.80");
+        assert_eq!(against(1.84, 2, 1.8), "1.84");
+        assert_eq!(against(2.96, 1, 3.0), "2.96");
+        assert_eq!(against(3.04, 1, 3.0), "3.04");
+        assert_eq!(against(9.7, 1, 3.0), "9.7");
+        // at most four places, even where they do not separate it
+        assert_eq!(against(1.799_999_9, 2, 1.8), "1.8000");
+    }
+}
