@@ -652,9 +652,11 @@ fn ir_against_kernel(
 const PROFILE_NOTES: &str = "## Where the time goes\n\n\
 `perf record` and `valgrind --tool=callgrind` on `wallfollow bench swarm --robots 1000` (IR only) put about \
 two fifths of a step in the IR sensors (`IrScratch::gather` collects the walls and bodies near a robot once, \
-then `IrModel::distance_in` casts 24 rays, 3 per sensor, against them; the eight Gaussian draws of the noise \
-are almost half of that), a sixth in move planning (`WorldView::plan_move_near`, `first_contact`) and about \
-as much in the conflict and clearance pass; the controller is small. Body queries read one contiguous span \
+then `IrModel::distance_in` casts 24 rays, 3 per sensor, against them, and the noise adds eight Gaussian \
+draws, whose common case is inlined where they are drawn), a fifth in move planning \
+(`WorldView::plan_move_near`, `first_contact`, the heading's sine and cosine) and a quarter in the conflict \
+and clearance pass; the controller is small. The simulator's crate builds as one codegen unit in release \
+builds, so its hot path inlines across its modules. Body queries read one contiguous span \
 of discs per row of grid cells. Work that would be done twice is done once, with results unchanged to the \
 last bit: the sine and cosine of a robot's heading come from its last move's integration when that computed \
 them for the same heading; a move is swept against the bodies the IR sensors gathered (they hold every body \
