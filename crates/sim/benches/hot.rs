@@ -1,5 +1,6 @@
-//! The simulator's hot pieces, measured with divan: IR ray casts, one robot's range &
-//! bearing reception, and one world step of the swarm workload.
+//! The simulator's hot pieces, measured with divan: IR ray casts, the IR noise's
+//! normals, one robot's range & bearing reception, and one world step of the swarm
+//! workload.
 //! Run: `cargo bench -p wallfollow-sim --bench hot`.
 
 use divan::{Bencher, black_box};
@@ -69,6 +70,13 @@ fn ir_eight_rays(b: Bencher) {
     let mut scratch = IrScratch::with_capacity(32);
     let pose = spec.robots[0].pose;
     b.bench_local(|| ir.sense(black_box(&pose), 0, &walls, &bodies, &mut rng, &mut scratch));
+}
+
+/// The IR noise of one robot-step: eight standard normals, one table look-up.
+#[divan::bench]
+fn eight_normals(b: Bencher) {
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    b.bench_local(|| wallfollow_sim::normal::standard_normals::<8, _>(&mut rng));
 }
 
 /// One robot's range & bearing reception (direct paths and reflections) in the
