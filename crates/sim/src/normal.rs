@@ -76,7 +76,7 @@ fn unit(bits: u64) -> f64 {
 /// One standard normal draw (mean 0, standard deviation 1) from `rng`.
 ///
 /// The common case (a draw inside its layer's rectangle) is inlined where it is
-/// called; the rest of the method ([`wedge_or_tail`]) is a call of its own.
+/// called; the rest of the method (the wedges and the tail) is a call of its own.
 #[inline]
 pub fn standard_normal<G: Rng + ?Sized>(rng: &mut G) -> f64 {
     draw(table(), rng)
