@@ -210,7 +210,7 @@ pub struct RabScratch {
     bin_len: [u32; BINS],
     /// `bin_items[b * BIN_CAP..][..bin_len[b]]` are the bodies (indices into
     /// `bodies`) that cover direction bin `b`, in increasing order.
-    bin_items: Vec<u32>,
+    bin_items: Box<[u32; BINS * BIN_CAP]>,
     /// Per body slot of [`Bodies`], 1 + its index in `bodies`, or 0 if it is not in
     /// the neighbourhood (only the entries of the last gathering are non-zero).
     hood_of_slot: Vec<u32>,
@@ -280,7 +280,7 @@ impl RabScratch {
             segments: Vec::with_capacity(n / 4),
             close: Vec::with_capacity(n / 4),
             bin_len: [0; BINS],
-            bin_items: vec![0; BINS * BIN_CAP],
+            bin_items: Box::new([0; BINS * BIN_CAP]),
             hood_of_slot: Vec::new(),
             cand: Candidates::default(),
         }
@@ -361,23 +361,27 @@ impl RabScratch {
             }
         }
         let RabScratch { bodies: near, close, bin_len, bin_items, hood_of_slot, cand: c, .. } = self;
+        let bin_items = &mut **bin_items;
+        // the columns as slices of one length (no bounds check per quantity)
+        let cols =
+            (&c.within[..n], &c.dist[..n], &c.thr2[..n], &c.pa_dir[..n], &c.pa_first[..n], &c.pa_last[..n]);
         for k in 0..n {
-            let cd = c.within[k];
+            let cd = cols.0[k];
             let slot = cd.slot;
             let nb = Neighbour {
                 index: cd.index as usize,
                 centre: cd.centre,
                 radius: cd.rad,
-                dist: c.dist[k],
-                refl_thr2: c.thr2[k],
+                dist: cols.1[k],
+                refl_thr2: cols.2[k],
                 slot,
-                dir_bin: bin_at(c.pa_dir[k]) as u8,
+                dir_bin: bin_at(cols.3[k]) as u8,
             };
             let a = cd.rad * (1.0 + 1e-9) + 1e-12;
             let span = if cd.d2 <= a * a {
                 BinSpan { first: 0, last: BINS as u8 - 1 } // the receiver is inside: every direction
             } else {
-                BinSpan { first: bin_at(c.pa_first[k]) as u8, last: bin_at(c.pa_last[k]) as u8 }
+                BinSpan { first: bin_at(cols.4[k]) as u8, last: bin_at(cols.5[k]) as u8 }
             };
             let k = k as u32;
             let (first, extra) = (span.first as usize, span.extra());
