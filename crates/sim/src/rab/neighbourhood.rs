@@ -363,25 +363,25 @@ impl RabScratch {
         let RabScratch { bodies: near, close, bin_len, bin_items, hood_of_slot, cand: c, .. } = self;
         let bin_items = &mut **bin_items;
         // the columns as slices of one length (no bounds check per quantity)
-        let cols =
-            (&c.within[..n], &c.dist[..n], &c.thr2[..n], &c.pa_dir[..n], &c.pa_first[..n], &c.pa_last[..n]);
+        let (within, dist, thr2) = (&c.within[..n], &c.dist[..n], &c.thr2[..n]);
+        let (pa_dir, pa_first, pa_last) = (&c.pa_dir[..n], &c.pa_first[..n], &c.pa_last[..n]);
         for k in 0..n {
-            let cd = cols.0[k];
+            let cd = within[k];
             let slot = cd.slot;
             let nb = Neighbour {
                 index: cd.index as usize,
                 centre: cd.centre,
                 radius: cd.rad,
-                dist: cols.1[k],
-                refl_thr2: cols.2[k],
+                dist: dist[k],
+                refl_thr2: thr2[k],
                 slot,
-                dir_bin: bin_at(cols.3[k]) as u8,
+                dir_bin: bin_at(pa_dir[k]) as u8,
             };
             let a = cd.rad * (1.0 + 1e-9) + 1e-12;
             let span = if cd.d2 <= a * a {
                 BinSpan { first: 0, last: BINS as u8 - 1 } // the receiver is inside: every direction
             } else {
-                BinSpan { first: bin_at(cols.4[k]) as u8, last: bin_at(cols.5[k]) as u8 }
+                BinSpan { first: bin_at(pa_first[k]) as u8, last: bin_at(pa_last[k]) as u8 }
             };
             let k = k as u32;
             let (first, extra) = (span.first as usize, span.extra());
