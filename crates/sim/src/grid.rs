@@ -171,23 +171,18 @@ impl Grid {
         let mut cells = std::mem::take(&mut self.cells);
         cells.clear();
         cells.extend(points.map(|p| shape.cell_of(p)));
-        let sorted = self.sort_cells(cells.iter().copied());
+        let sorted = self.rebuild_point_cells(cells.iter().copied());
         debug_assert!(sorted, "every point has a cell");
         self.cells = cells;
     }
 
     /// [`Self::rebuild_points`] given each point's cell instead of the point:
     /// `cells[i] = shape().cell_of(p_i)` (computed by whoever moved the points, in
-    /// parallel). Returns `false`, leaving the grid to be rebuilt, at the first
-    /// cell that is not one of the grid's (such as `u32::MAX`).
+    /// parallel): a counting sort of items `0..` in `cells`' order, each in its one
+    /// cell. Returns `false`, leaving the grid to be rebuilt (its contents
+    /// undefined), at the first cell that is not one of the grid's (such as
+    /// `u32::MAX`).
     pub fn rebuild_point_cells(&mut self, cells: impl Iterator<Item = u32> + Clone) -> bool {
-        self.sort_cells(cells)
-    }
-
-    /// The counting sort of [`Self::rebuild_points`]: items `0..` in `cells`' order,
-    /// each in its one cell. `false` (the grid's contents then undefined) at a cell
-    /// that is not one of the grid's.
-    fn sort_cells(&mut self, cells: impl Iterator<Item = u32> + Clone) -> bool {
         let len = self.shape.len();
         self.counts.fill(0);
         let mut items = 0;

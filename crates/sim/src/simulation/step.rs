@@ -110,41 +110,30 @@ impl Simulation {
             step: self.steps,
             wires: &self.wires,
         };
-        // the view is built field by field (not `self.view()`): agents and states
-        // are borrowed mutably beside it
-        let view = WorldView {
-            robots: &self.robots,
-            walls: &self.walls,
-            bodies: &self.bodies,
-            poses: &self.poses,
-            radii: &self.radii,
-            max_step_m: self.max_step_m,
-        };
+        // the agents and states are written beside a view of the rest: taken out
+        // for the phase
+        let (mut agents, mut states) = (std::mem::take(&mut self.agents), std::mem::take(&mut self.states));
+        let view = self.view();
         let this = &view;
         let body_reach = self.ir.body_reach_m();
-        par_zip3(
-            &self.pool,
-            self.threads,
-            &mut self.agents,
-            &mut self.states,
-            moves,
-            &|i, agent, state, m| {
-                last[i].redo(this, i, state);
-                // the heading's (sin, cos) as the last move computed them, if it did
-                // and the heading is still that move's
-                let kept = m.sin_cos_of(ctx.poses[i].theta);
-                let (sin_cos, gathered) = ctx.sense_and_decide(i, agent, state, kept);
-                let wheels = state.decision.wheels;
-                // the bodies the IR sensors gathered hold every one this move can
-                // touch if the robot's radius and longest move lie within their reach
-                // (the move stays within `max_step_m` of the start)
-                *m = if gathered && this.radii[i] + this.max_step_m <= body_reach {
-                    with_ir_scratch(|ir| this.plan_move_near(i, wheels, dt, sin_cos, Some(ir.bodies())))
-                } else {
-                    this.plan_move_from(i, wheels, dt, sin_cos)
-                };
-            },
-        );
+        par_zip3(&self.pool, self.threads, &mut agents, &mut states, moves, &|i, agent, state, m| {
+            last[i].redo(this, i, state);
+            // the heading's (sin, cos) as the last move computed them, if it did
+            // and the heading is still that move's
+            let kept = m.sin_cos_of(ctx.poses[i].theta);
+            let (sin_cos, gathered) = ctx.sense_and_decide(i, agent, state, kept);
+            let wheels = state.decision.wheels;
+            // the bodies the IR sensors gathered hold every one this move can
+            // touch if the robot's radius and longest move lie within their reach
+            // (the move stays within `max_step_m` of the start)
+            *m = if gathered && this.radii[i] + this.max_step_m <= body_reach {
+                with_ir_scratch(|ir| this.plan_move_near(i, wheels, dt, sin_cos, Some(ir.bodies())))
+            } else {
+                this.plan_move_from(i, wheels, dt, sin_cos)
+            };
+        });
+        self.agents = agents;
+        self.states = states;
     }
 
     /// Phase 3: in one pass (in parallel): whether each planned move conflicts (a move
@@ -266,21 +255,16 @@ impl Simulation {
         if self.replans.is_empty() {
             return;
         }
-        let mut conflict = std::mem::take(&mut self.conflict);
+        let (mut conflict, mut states) =
+            (std::mem::take(&mut self.conflict), std::mem::take(&mut self.states));
         let mut units = vec![(); conflict.len()];
-        let view = WorldView {
-            robots: &self.robots,
-            walls: &self.walls,
-            bodies: &self.bodies,
-            poses: &self.poses,
-            radii: &self.radii,
-            max_step_m: self.max_step_m,
-        };
+        let view = self.view();
         let this = &view;
-        par_zip3(&self.pool, self.threads, &mut self.states, &mut conflict, &mut units, &|i, st, o, _| {
+        par_zip3(&self.pool, self.threads, &mut states, &mut conflict, &mut units, &|i, st, o, _| {
             o.redo(this, i, st);
             o.redo = false;
         });
         self.conflict = conflict;
+        self.states = states;
     }
 }
